@@ -1,0 +1,86 @@
+"""The `handover` command. Each subcommand prints a human summary, or one JSON object with --json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _scenario_from_args(args):
+    from handover.diagrams.scenario import load_scenario, scenario_path
+
+    path = Path(args.scenario) if args.scenario and Path(args.scenario).suffix else scenario_path(args.scenario or "default")
+    scenario = load_scenario(path)
+    if getattr(args, "object", None):
+        scenario.object.id = args.object
+    if getattr(args, "mounting", None):
+        scenario.gripper_mounting = args.mounting
+    if getattr(args, "seed", None) is not None:
+        scenario.seed = args.seed
+    return scenario.validate()
+
+
+def _cmd_pick(args) -> int:
+    from handover.diagrams.pick_demo import run_pick
+
+    scenario = _scenario_from_args(args)
+    if not args.json:
+        print(f"picking the {scenario.object.id} with the {scenario.gripper_mounting} 2FG7 mounting ...", flush=True)
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    if args.record:
+        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
+    report = run_pick(scenario, meshcat=meshcat, record_html=args.record, avoid_usage_region=args.avoid_usage_region)
+    if args.json:
+        print(json.dumps(report.as_dict()))
+    else:
+        if report.success:
+            print(
+                f"picked the {report.object_id}: grasp width {report.grasp_width_m * 1000:.1f} mm, "
+                f"lifted {report.lifted_m * 100:.1f} cm, slip {report.slip_m * 1000:.1f} mm, "
+                f"joint tracking within {report.max_tracking_error_rad * 1000:.2f} mrad"
+            )
+        else:
+            print(f"pick failed: {report.reason}")
+        print(
+            f"planning {report.planning_s:.2f} s, {report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s wall"
+        )
+        if report.record_html:
+            print(f"Meshcat recording: {report.record_html}")
+    return 0 if report.success else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="handover", description="Robot-to-human handovers on Drake.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    pick = sub.add_parser("pick", help="simulate the UR5e picking an object from the table and lifting it")
+    pick.add_argument("--object", help="object id (see models/objects)")
+    pick.add_argument("--mounting", choices=["inward", "outward"], help="2FG7 finger mounting")
+    pick.add_argument("--scenario", help="scenario name in models/scenarios or a YAML path (default: default)")
+    pick.add_argument("--seed", type=int)
+    pick.add_argument("--meshcat", action="store_true", help="serve a live Meshcat viewer")
+    pick.add_argument("--record", help="write a Meshcat recording to this HTML file")
+    pick.add_argument("--avoid-usage-region", action="store_true", help="never grasp the human-usage region")
+    pick.add_argument("--json", action="store_true", help="print one JSON object")
+    pick.set_defaults(func=_cmd_pick)
+
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as e:
+        # Bad input: say what was wrong and what is valid, without a traceback.
+        if getattr(args, "json", False):
+            print(json.dumps({"error": str(e)}))
+        else:
+            print(f"handover: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

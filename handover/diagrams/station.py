@@ -1,0 +1,289 @@
+"""MakeStation: the UR5e + 2FG7 + two D435i cameras, simulated or real, with one set of ports.
+
+Exported ports, identical in both modes (names are `instance.port`):
+  inputs   ur5e.position            commanded joint positions (6, rad)
+           gripper.position         commanded width between the fingertips (1, m)
+           gripper.force_limit      grip force limit (1, N; the 2FG7 takes 20-140 N)
+  outputs  ur5e.state_estimated     [q (6, rad), v (6, rad/s)]
+           gripper.state_measured   [width (m), width rate (m/s)]
+           <camera>.color_image     ImageRgba8U, 640x480
+           <camera>.depth_image     ImageDepth32F (m), aligned to the colour image
+           <camera>.point_cloud     PointCloud (xyz + rgb) in the world frame
+Sim-only outputs are prefixed `sim.` (query object, body poses, contact results, plant
+state, label images); nothing in the handover diagram may depend on them.
+
+Built as a short list of `_apply_*` steps, each a function of one part of the Scenario,
+after Drake's examples/hardware_sim.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    ClippingRange,
+    DepthRange,
+    MakeRenderEngineVtk,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    Role,
+)
+from pydrake.geometry import AddContactMaterial, AddRigidHydroelasticProperties
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import PdControllerGains, SpatialInertia, UnitInertia
+from pydrake.perception import BaseField, DepthImageToPointCloud
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
+from pydrake.systems.sensors import CameraInfo, ColorRenderCamera, DepthRenderCamera, RgbdSensor
+
+from handover.diagrams.scenario import CameraConfig, Scenario
+from handover.modelgen import gripper_2fg7
+from handover.modelgen.ur5e import JOINT_NAMES
+from handover.paths import make_parser, models_dir
+from handover.systems.sim_gripper import TwoFG7SimController
+
+ARM = "ur5e"
+GRIPPER = "gripper"
+RENDERER = "vtk"
+STATION_PORTS_IN = ("ur5e.position", "gripper.position", "gripper.force_limit")
+STATION_PORTS_OUT = ("ur5e.state_estimated", "gripper.state_measured")
+CAMERA_PORTS = ("color_image", "depth_image", "point_cloud")
+
+
+def station_port_names(scenario: Scenario) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The (inputs, outputs) that every station of this scenario exports, sim or hardware."""
+    outs = list(STATION_PORTS_OUT)
+    for camera in scenario.cameras:
+        outs += [f"{camera.name}.{p}" for p in CAMERA_PORTS]
+    return STATION_PORTS_IN, tuple(outs)
+
+
+@dataclass
+class HardwareClients:
+    """Factories for the hardware clients; None uses the real libraries (ur_rtde,
+    XML-RPC, pyrealsense2). Tests pass fakes with the same method names."""
+
+    rtde_factory: Callable | None = None
+    xmlrpc_proxy_factory: Callable | None = None
+    realsense_module: Any = None
+
+
+def MakeStation(
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    hardware: bool = False,
+    hardware_clients: HardwareClients | None = None,
+) -> Diagram:
+    """The station Diagram for `scenario`; `hardware=True` talks to the real robot."""
+    scenario.validate()
+    if hardware:
+        from handover.diagrams.hardware_station import make_hardware_station
+
+        return make_hardware_station(scenario, hardware_clients or HardwareClients())
+    return _make_sim_station(scenario, meshcat)
+
+
+# ----------------------------------------------------------------------------- simulation
+
+
+def _make_sim_station(scenario: Scenario, meshcat: Meshcat | None) -> Diagram:
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=scenario.time_step_s,
+            discrete_contact_approximation="sap",
+            contact_model="hydroelastic_with_fallback",
+        ),
+        builder,
+    )
+    plant.set_name("plant")
+    _apply_table(plant, scenario)
+    arm, gripper = _apply_robot(plant, scenario)
+    _apply_object(plant, scenario)
+    plant.Finalize()
+    _apply_arm_driver(builder, plant, arm, scenario)
+    _apply_gripper_driver(builder, plant, gripper, scenario)
+    _apply_cameras(builder, scene_graph, scenario)
+    _apply_sim_only_ports(builder, plant, scene_graph)
+    if meshcat is not None:
+        params = MeshcatVisualizerParams(role=Role.kIllustration, prefix="illustration")
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params).set_name("meshcat_visualizer")
+    diagram = builder.Build()
+    diagram.set_name(f"station_sim[{scenario.name}]")
+    return diagram
+
+
+def _apply_table(plant: MultibodyPlant, scenario: Scenario) -> None:
+    sx, sy, sz = scenario.table.size_m
+    cx, cy = scenario.table.center_xy_m
+    X_WT = RigidTransform([cx, cy, -sz / 2])
+    world = plant.world_body()
+    props = ProximityProperties()
+    AddContactMaterial(dissipation=3.0, friction=CoulombFriction(scenario.table.friction, scenario.table.friction),
+                       properties=props)
+    AddRigidHydroelasticProperties(resolution_hint=0.05, properties=props)
+    plant.RegisterCollisionGeometry(world, X_WT, Box(sx, sy, sz), "table", props)
+    plant.RegisterVisualGeometry(world, X_WT, Box(sx, sy, sz), "table", np.array([0.62, 0.5, 0.38, 1.0]))
+
+
+def _apply_robot(plant: MultibodyPlant, scenario: Scenario):
+    parser = make_parser(plant)
+    arm = parser.AddModels(str(models_dir() / "ur5e" / "ur5e.urdf"))[0]
+    plant.RenameModelInstance(arm, ARM)
+    gripper = parser.AddModels(str(gripper_2fg7.urdf_path(models_dir(), scenario.mounting)))[0]
+    plant.RenameModelInstance(gripper, GRIPPER)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
+    plant.WeldFrames(plant.GetFrameByName("tool0", arm), plant.GetFrameByName("gripper_base", gripper))
+    gains = scenario.arm_tracking
+    for i, name in enumerate(JOINT_NAMES):
+        # Actuators made from the URDF's transmissions; SAP integrates their PD implicitly.
+        plant.GetJointActuatorByName(f"{name}_motor", arm).set_controller_gains(
+            PdControllerGains(p=gains.kp[i], d=gains.kd[i])
+        )
+        plant.GetJointByName(name, arm).set_default_angle(scenario.initial_joint_positions_rad[i])
+    return arm, gripper
+
+
+def _apply_object(plant: MultibodyPlant, scenario: Scenario) -> None:
+    from handover.objects import load_object
+
+    obj = load_object(scenario.object.id)
+    instance = make_parser(plant).AddModels(str(obj.sdf_path))[0]
+    plant.RenameModelInstance(instance, "object")
+    body = plant.GetBodyByName(f"{obj.id}_body", instance)
+    plant.SetDefaultFreeBodyPose(body, object_pose_on_table(scenario))
+
+
+def object_pose_on_table(scenario: Scenario) -> RigidTransform:
+    """X_WO of the object resting on the table (canonical frame: footprint centre, z up)."""
+    p = scenario.object
+    return RigidTransform(RollPitchYaw(0, 0, p.yaw_rad), [p.x_m, p.y_m, 0.0])
+
+
+def _make_arm_controller_plant(scenario: Scenario) -> MultibodyPlant:
+    """The arm with the gripper as one lumped body: the model gravity compensation uses,
+    as the UR controller compensates for its configured payload."""
+    plant = MultibodyPlant(0.0)
+    arm = make_parser(plant).AddModels(str(models_dir() / "ur5e" / "ur5e.urdf"))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
+    mass = gripper_2fg7.BODY_MASS_KG + 2 * gripper_2fg7.FINGER_MASS_KG
+    com = [0.0, 0.0, gripper_2fg7.BODY_SIZE_M[2] * 0.55]
+    payload = plant.AddRigidBody(
+        "gripper_payload", arm, SpatialInertia(mass, com, UnitInertia.SolidBox(0.09, 0.071, 0.16).ShiftFromCenterOfMass(np.negative(com)))
+    )
+    plant.WeldFrames(plant.GetFrameByName("tool0", arm), payload.body_frame())
+    plant.Finalize()
+    return plant
+
+
+def _apply_arm_driver(builder: DiagramBuilder, plant: MultibodyPlant, arm, scenario: Scenario) -> None:
+    interpolator = builder.AddNamedSystem(
+        "ur5e.desired_state_from_position",
+        StateInterpolatorWithDiscreteDerivative(6, scenario.time_step_s, suppress_initial_transient=True),
+    )
+    builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(arm))
+    controller_plant = _make_arm_controller_plant(scenario)
+    gravity = builder.AddNamedSystem(
+        "ur5e.gravity_compensation",
+        InverseDynamics(controller_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+    )
+    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
+    builder.Connect(gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(arm))
+    builder.ExportInput(interpolator.get_input_port(), "ur5e.position")
+    builder.ExportOutput(plant.get_state_output_port(arm), "ur5e.state_estimated")
+
+
+def _apply_gripper_driver(builder: DiagramBuilder, plant: MultibodyPlant, gripper, scenario: Scenario) -> None:
+    controller = builder.AddNamedSystem(
+        "gripper.controller", TwoFG7SimController(gripper_2fg7.mounting_geometry(scenario.mounting))
+    )
+    builder.Connect(plant.get_state_output_port(gripper), controller.GetInputPort("finger_state"))
+    builder.Connect(controller.GetOutputPort("generalized_force"), plant.get_actuation_input_port(gripper))
+    builder.ExportInput(controller.GetInputPort("position"), "gripper.position")
+    builder.ExportInput(controller.GetInputPort("force_limit"), "gripper.force_limit")
+    builder.ExportOutput(controller.GetOutputPort("state_measured"), "gripper.state_measured")
+
+
+def camera_info(camera: CameraConfig) -> CameraInfo:
+    return CameraInfo(camera.width_px, camera.height_px, camera.fov_y_rad)
+
+
+def _apply_cameras(builder: DiagramBuilder, scene_graph, scenario: Scenario) -> None:
+    if not scenario.cameras:
+        return
+    if not scene_graph.HasRenderer(RENDERER):
+        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    for camera in scenario.cameras:
+        info = camera_info(camera)
+        core = RenderCameraCore(RENDERER, info, ClippingRange(0.01, 10.0), RigidTransform())
+        near, far = camera.depth_range_m
+        sensor = builder.AddNamedSystem(
+            f"{camera.name}.rgbd_sensor",
+            RgbdSensor(
+                scene_graph.world_frame_id(),
+                camera.X_WC.GetDeterministicValue(),
+                ColorRenderCamera(core, False),
+                DepthRenderCamera(core, DepthRange(near, far)),
+            ),
+        )
+        builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+        to_cloud = builder.AddNamedSystem(
+            f"{camera.name}.depth_to_point_cloud",
+            DepthImageToPointCloud(info, fields=BaseField.kXYZs | BaseField.kRGBs),
+        )
+        builder.Connect(sensor.depth_image_32F_output_port(), to_cloud.depth_image_input_port())
+        builder.Connect(sensor.color_image_output_port(), to_cloud.color_image_input_port())
+        builder.Connect(sensor.body_pose_in_world_output_port(), to_cloud.camera_pose_input_port())
+        builder.ExportOutput(sensor.color_image_output_port(), f"{camera.name}.color_image")
+        builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{camera.name}.depth_image")
+        builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{camera.name}.point_cloud")
+        builder.ExportOutput(sensor.label_image_output_port(), f"sim.{camera.name}.label_image")
+
+
+def _apply_sim_only_ports(builder: DiagramBuilder, plant: MultibodyPlant, scene_graph) -> None:
+    builder.ExportOutput(scene_graph.get_query_output_port(), "sim.query_object")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "sim.body_poses")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "sim.contact_results")
+    builder.ExportOutput(plant.get_state_output_port(), "sim.plant_state")
+
+
+def sim_plant(station: Diagram) -> MultibodyPlant:
+    """The simulated station's plant (for benchmarks and tests; not for handover logic)."""
+    return station.GetSubsystemByName("plant")
+
+
+def exported_port_names(diagram: Diagram) -> tuple[set[str], set[str]]:
+    ins = {diagram.get_input_port(i).get_name() for i in range(diagram.num_input_ports())}
+    outs = {diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())}
+    return ins, outs
+
+
+def hardware_port_names(names: set[str]) -> set[str]:
+    """The ports that both modes share (all but the sim-only ones)."""
+    return {n for n in names if not n.startswith("sim.")}
+
+
+__all__ = [
+    "MakeStation",
+    "HardwareClients",
+    "station_port_names",
+    "object_pose_on_table",
+    "sim_plant",
+    "exported_port_names",
+    "hardware_port_names",
+    "camera_info",
+]

@@ -1,0 +1,114 @@
+"""A kinematic model of the UR5e + 2FG7 on its table, for inverse kinematics and checks.
+
+Plain planning code over Drake's MultibodyPlant (no systems are wired here): it
+answers "where is the TCP at q", "which q puts the TCP at X_WG without touching the
+table", and "how close is the robot to the world" at a configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box, ProximityProperties
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.planning import RobotDiagramBuilder
+from pydrake.solvers import Solve
+
+from handover.modelgen import gripper_2fg7
+from handover.modelgen.ur5e import JOINT_LIMITS_RAD
+from handover.paths import make_parser, models_dir
+from handover.types import FingerMounting
+
+
+@dataclass(frozen=True)
+class IkResult:
+    q: np.ndarray | None
+    success: bool
+    position_error_m: float = math.inf
+    reason: str = ""
+
+
+class ArmModel:
+    """UR5e with a 2FG7 on a table whose top is the world plane z = 0."""
+
+    def __init__(
+        self,
+        mounting: FingerMounting | str = FingerMounting.INWARD,
+        table_size_m=(1.4, 1.2, 0.05),
+        table_center_xy_m=(0.35, 0.0),
+    ):
+        builder = RobotDiagramBuilder(time_step=0.0)
+        plant = builder.plant()
+        parser = make_parser(plant)
+        self.arm = parser.AddModels(str(models_dir() / "ur5e" / "ur5e.urdf"))[0]
+        self.gripper = parser.AddModels(str(gripper_2fg7.urdf_path(models_dir(), mounting)))[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", self.arm))
+        plant.WeldFrames(plant.GetFrameByName("tool0", self.arm), plant.GetFrameByName("gripper_base", self.gripper))
+        sx, sy, sz = table_size_m
+        X_WT = RigidTransform([table_center_xy_m[0], table_center_xy_m[1], -sz / 2])
+        plant.RegisterCollisionGeometry(plant.world_body(), X_WT, Box(sx, sy, sz), "table", ProximityProperties())
+        plant.Finalize()
+        self.plant = plant
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self.tcp_frame = plant.GetFrameByName("tcp", self.gripper)
+        self.tool0_frame = plant.GetFrameByName("tool0", self.arm)
+        self.num_arm_positions = 6
+        lower = plant.GetPositionLowerLimits().copy()
+        upper = plant.GetPositionUpperLimits().copy()
+        self.q_lower, self.q_upper = lower, upper
+        self._finger_open = np.zeros(2)
+
+    # Positions of the full plant are [arm (6), fingers (2)]; fingers stay open here.
+    def _full_q(self, q_arm: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(q_arm, float), self._finger_open])
+
+    def tcp_pose(self, q_arm: np.ndarray) -> np.ndarray:
+        """X_WG (4x4) of the gripper's tool-centre point at arm configuration q."""
+        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        return self.tcp_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
+
+    def min_distance_m(self, q_arm: np.ndarray) -> float:
+        """Smallest signed distance between robot geometry and the table or itself."""
+        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.5)
+        return min((p.distance for p in pairs), default=0.5)
+
+    def solve_ik(
+        self,
+        X_WG: np.ndarray,
+        q_seed: np.ndarray,
+        *,
+        position_tolerance_m: float = 5e-4,
+        angle_tolerance_rad: float = math.radians(0.5),
+        min_distance_m: float | None = 0.002,
+    ) -> IkResult:
+        """Arm joints that put the TCP at X_WG, near q_seed, clear of the table."""
+        ik = InverseKinematics(self.plant, self.plant_context)
+        q = ik.q()
+        X = RigidTransform(np.asarray(X_WG))
+        tol = np.full(3, position_tolerance_m)
+        ik.AddPositionConstraint(self.tcp_frame, np.zeros(3), self.plant.world_frame(), X.translation() - tol, X.translation() + tol)
+        ik.AddOrientationConstraint(self.plant.world_frame(), X.rotation(), self.tcp_frame, RotationMatrix(), angle_tolerance_rad)
+        if min_distance_m is not None:
+            ik.AddMinimumDistanceLowerBoundConstraint(min_distance_m, 0.05)
+        prog = ik.get_mutable_prog()
+        # Fingers open and fixed; arm close to the seed (the shortest joint motion).
+        prog.AddBoundingBoxConstraint(self._finger_open, self._finger_open, q[6:])
+        seed = self._full_q(q_seed)
+        prog.AddQuadraticErrorCost(np.diag([1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0, 0]), seed, q)
+        result = Solve(prog, seed)
+        if not result.is_success():
+            return IkResult(None, False, reason=f"inverse kinematics found no solution ({result.get_solver_id().name()})")
+        q_arm = result.GetSolution(q)[:6]
+        err = float(np.linalg.norm(self.tcp_pose(q_arm)[:3, 3] - X.translation()))
+        return IkResult(q_arm, True, err)
+
+
+def within_joint_limits(q_arm: np.ndarray) -> bool:
+    return bool(np.all(np.abs(q_arm) <= np.asarray(JOINT_LIMITS_RAD) + 1e-9))

@@ -1,0 +1,165 @@
+"""Planning a pick from the table: a fitting antipodal grasp, IK waypoints, a joint trajectory.
+
+The arm goes home -> pre-grasp (above/behind the grasp along the approach axis) ->
+grasp (a straight approach) -> closes -> lifts straight up. This is the station-level
+pick used by the foundation's demo and tests; the handover's motion planner (trajectory
+optimisation) builds on the same grasp and IK pieces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+
+from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, sample_antipodal_grasps
+from handover.planning.arm_model import ArmModel
+from handover.types import FingerMounting, GraspCandidate
+
+
+class NoFeasibleGrasp(RuntimeError):
+    """No grasp fits the object, or none that fits is reachable; the message says why."""
+
+    def __init__(self, message: str, reasons: dict[str, int] | None = None):
+        super().__init__(message)
+        self.reasons = reasons or {}
+
+
+@dataclass(frozen=True)
+class PickTiming:
+    to_pregrasp_s: float = 2.5
+    approach_s: float = 1.5
+    close_s: float = 1.0
+    lift_s: float = 2.0
+    hold_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class PickPlan:
+    grasp: GraspCandidate
+    X_WG_grasp: np.ndarray
+    times_s: np.ndarray  # knot times of the arm trajectory
+    q_knots: np.ndarray  # (6, K)
+    gripper_times_s: np.ndarray
+    gripper_widths_m: np.ndarray
+    grip_force_n: float
+    t_closed_s: float  # when the fingers have closed on the object
+    t_end_s: float
+    lift_height_m: float
+    candidates_considered: int
+    rejected: dict[str, int] = field(default_factory=dict)
+
+    def arm_trajectory(self) -> PiecewisePolynomial:
+        return PiecewisePolynomial.CubicShapePreserving(self.times_s, self.q_knots, zero_end_point_derivatives=True)
+
+    def gripper_trajectory(self) -> PiecewisePolynomial:
+        return PiecewisePolynomial.FirstOrderHold(self.gripper_times_s, self.gripper_widths_m.reshape(1, -1))
+
+
+def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray) -> float:
+    X_WG = X_WO @ g.X_OG
+    downward = -X_WG[2, 2]  # 1 for a top-down approach
+    com_W = X_WO[:3, :3] @ com_O + X_WO[:3, 3]
+    lever = float(np.linalg.norm((X_WG[:3, 3] - com_W)[:2]))
+    return g.quality + 0.3 * downward - 4.0 * lever
+
+
+def _flip_about_approach(X: np.ndarray) -> np.ndarray:
+    """The same parallel grasp with the fingers swapped (rotated pi about z)."""
+    F = np.diag([-1.0, -1.0, 1.0, 1.0])
+    return X @ F
+
+
+def plan_table_pick(
+    arm: ArmModel,
+    object_model,
+    X_WO: np.ndarray,
+    mounting: FingerMounting | str,
+    q_start: np.ndarray,
+    *,
+    lift_height_m: float = 0.20,
+    pregrasp_distance_m: float = 0.10,
+    grip_force_n: float = 80.0,
+    avoid_usage_region: bool = False,
+    num_points: int = 4096,
+    seed: int = 0,
+    timing: PickTiming = PickTiming(),
+    max_ik_attempts: int = 40,
+) -> PickPlan:
+    """A pick of `object_model` lying at X_WO; raises NoFeasibleGrasp with the reasons."""
+    gripper = GripperGeometry.for_mounting(mounting)
+    cloud = object_model.sample_point_cloud(num_points, seed)
+    config = GraspSearchConfig(
+        avoid_usage_region=avoid_usage_region, max_approach_up_component=0.3, seed=seed
+    )
+    candidates, rejected = sample_antipodal_grasps(cloud, gripper, config, X_SO=X_WO)
+    if not candidates:
+        top = ", ".join(f"{r} ({n})" for r, n in sorted(rejected.items(), key=lambda kv: -kv[1])[:3])
+        raise NoFeasibleGrasp(
+            f"no fitting grasp for {object_model.id} with the {FingerMounting(mounting).value} mounting "
+            f"({gripper.min_width_m * 1000:.0f}-{gripper.max_width_m * 1000:.0f} mm): {top}",
+            rejected,
+        )
+    com_O = np.asarray(object_model.com_O_m)
+    ranked = sorted(candidates, key=lambda g: -_table_pick_score(g, X_WO, com_O))
+    q_start = np.asarray(q_start, float)
+    failures: dict[str, int] = {}
+    for g in ranked[:max_ik_attempts]:
+        for X_OG in (g.X_OG, _flip_about_approach(g.X_OG)):
+            X_WG = X_WO @ X_OG
+            approach = X_WG[:3, 2]
+            X_pre = X_WG.copy()
+            X_pre[:3, 3] -= approach * pregrasp_distance_m
+            X_lift = X_WG.copy()
+            X_lift[2, 3] += lift_height_m
+            pre = arm.solve_ik(X_pre, q_start, min_distance_m=0.01)
+            if not pre.success:
+                failures["pre-grasp unreachable"] = failures.get("pre-grasp unreachable", 0) + 1
+                continue
+            # A straight approach: IK along the line, each seeded by the last.
+            approach_qs, q_prev, ok = [], pre.q, True
+            for s in (0.5, 1.0):
+                X_s = X_WG.copy()
+                X_s[:3, 3] -= approach * pregrasp_distance_m * (1 - s)
+                r = arm.solve_ik(X_s, q_prev)
+                if not r.success or np.max(np.abs(r.q - q_prev)) > 0.6:
+                    ok = False
+                    break
+                approach_qs.append(r.q)
+                q_prev = r.q
+            if not ok:
+                failures["grasp unreachable along a straight approach"] = failures.get("grasp unreachable along a straight approach", 0) + 1
+                continue
+            lift = arm.solve_ik(X_lift, q_prev, min_distance_m=0.005)
+            if not lift.success or np.max(np.abs(lift.q - q_prev)) > 0.8:
+                failures["lift unreachable"] = failures.get("lift unreachable", 0) + 1
+                continue
+            t = np.cumsum([0.0, timing.to_pregrasp_s, timing.approach_s / 2, timing.approach_s / 2, timing.close_s, timing.lift_s, timing.hold_s])
+            q_knots = np.column_stack([q_start, pre.q, approach_qs[0], approach_qs[1], approach_qs[1], lift.q, lift.q])
+            geometry = gripper
+            t_grasp = t[3]
+            t_close_end = t[4]
+            g_times = np.array([0.0, t_grasp + 0.1, t_grasp + 0.4, t[-1]])
+            # Command the closed end of the range: the force limit, not the width, ends the squeeze.
+            g_widths = np.array([geometry.max_width_m, geometry.max_width_m, geometry.min_width_m, geometry.min_width_m])
+            grasp = GraspCandidate(X_OG=X_OG, width_m=g.width_m, quality=g.quality)
+            return PickPlan(
+                grasp=grasp,
+                X_WG_grasp=X_WG,
+                times_s=t,
+                q_knots=q_knots,
+                gripper_times_s=g_times,
+                gripper_widths_m=g_widths,
+                grip_force_n=grip_force_n,
+                t_closed_s=t_close_end,
+                t_end_s=float(t[-1]),
+                lift_height_m=lift_height_m,
+                candidates_considered=len(candidates),
+                rejected=rejected,
+            )
+    why = ", ".join(f"{r} ({n})" for r, n in failures.items())
+    raise NoFeasibleGrasp(f"{len(candidates)} grasps fit {object_model.id} but none is reachable: {why}", failures)
+
+
+__all__ = ["NoFeasibleGrasp", "PickPlan", "PickTiming", "plan_table_pick"]
