@@ -13,9 +13,9 @@ def _scenario_from_args(args):
 
     path = Path(args.scenario) if args.scenario and Path(args.scenario).suffix else scenario_path(args.scenario or "default")
     scenario = load_scenario(path)
-    if getattr(args, "object", None):
+    if getattr(args, "object", None) and args.object != "all":
         scenario.object.id = args.object
-    if getattr(args, "mounting", None):
+    if getattr(args, "mounting", None) and args.mounting != "both":
         scenario.gripper_mounting = args.mounting
     if getattr(args, "seed", None) is not None:
         scenario.seed = args.seed
@@ -24,35 +24,73 @@ def _scenario_from_args(args):
 
 def _cmd_pick(args) -> int:
     from handover.diagrams.pick_demo import run_pick
+    from handover.objects import OBJECT_IDS
 
     scenario = _scenario_from_args(args)
-    if not args.json:
-        print(f"picking the {scenario.object.id} with the {scenario.gripper_mounting} 2FG7 mounting ...", flush=True)
+    object_ids = list(OBJECT_IDS) if args.object == "all" else [scenario.object.id]
+    mountings = ["inward", "outward"] if args.mounting == "both" else [scenario.gripper_mounting]
     meshcat = None
     if args.meshcat:
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
     if args.record:
+        if len(object_ids) * len(mountings) > 1:
+            raise ValueError("--record writes one pick; name one --object and one --mounting")
         Path(args.record).parent.mkdir(parents=True, exist_ok=True)
-    report = run_pick(scenario, meshcat=meshcat, record_html=args.record, avoid_usage_region=args.avoid_usage_region)
+    reports = []
+    for mounting in mountings:
+        for object_id in object_ids:
+            scenario.object.id = object_id
+            scenario.gripper_mounting = mounting
+            if len(object_ids) * len(mountings) > 1:
+                scenario.cameras = []  # the cameras play no part in a scripted pick
+            if not args.json:
+                print(f"picking the {object_id} with the {mounting} 2FG7 mounting ...", flush=True)
+            report = run_pick(scenario, meshcat=meshcat, record_html=args.record, avoid_usage_region=args.avoid_usage_region)
+            reports.append(report)
+            if not args.json:
+                _print_pick(report)
     if args.json:
-        print(json.dumps(report.as_dict()))
-    else:
-        if report.success:
-            print(
-                f"picked the {report.object_id}: grasp width {report.grasp_width_m * 1000:.1f} mm, "
-                f"lifted {report.lifted_m * 100:.1f} cm, slip {report.slip_m * 1000:.1f} mm, "
-                f"joint tracking within {report.max_tracking_error_rad * 1000:.2f} mrad"
-            )
-        else:
-            print(f"pick failed: {report.reason}")
+        print(json.dumps(reports[0].as_dict() if len(reports) == 1 else {"picks": [r.as_dict() for r in reports], **_pick_summary(reports)}))
+    elif len(reports) > 1:
+        summary = _pick_summary(reports)
+        print(f"\n{summary['held']} of {summary['with_fitting_grasp']} picks with a fitting grasp held the object "
+              f"(slip < 1 cm over a 20 cm lift); max slip {summary['max_slip_m'] * 1000:.1f} mm")
+        for mounting, ids in summary["no_fitting_grasp"].items():
+            print(f"no fitting grasp with the {mounting} mounting: {', '.join(ids) or 'none'}")
+    fitting = [r for r in reports if not r.no_fitting_grasp]
+    return 0 if all(r.success for r in fitting) else 1
+
+
+def _print_pick(report) -> None:
+    if report.success:
         print(
-            f"planning {report.planning_s:.2f} s, {report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s wall"
+            f"  picked the {report.object_id}: grasp width {report.grasp_width_m * 1000:.1f} mm, "
+            f"lifted {report.lifted_m * 100:.1f} cm, slip {report.slip_m * 1000:.1f} mm, "
+            f"joint tracking within {report.max_tracking_error_rad * 1000:.2f} mrad"
         )
-        if report.record_html:
-            print(f"Meshcat recording: {report.record_html}")
-    return 0 if report.success else 1
+    else:
+        print(f"  pick failed: {report.reason}")
+    if report.sim_time_s == report.sim_time_s:  # not NaN: it was simulated
+        print(f"  planning {report.planning_s:.2f} s, {report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s wall")
+    if report.record_html:
+        print(f"  Meshcat recording: {report.record_html}")
+
+
+def _pick_summary(reports) -> dict:
+    fitting = [r for r in reports if not r.no_fitting_grasp]
+    no_fit: dict[str, list[str]] = {}
+    for r in reports:
+        no_fit.setdefault(r.mounting, [])
+        if r.no_fitting_grasp:
+            no_fit[r.mounting].append(r.object_id)
+    return {
+        "with_fitting_grasp": len(fitting),
+        "held": sum(r.success for r in fitting),
+        "max_slip_m": max((r.slip_m for r in fitting if r.slip_m == r.slip_m), default=float("nan")),
+        "no_fitting_grasp": no_fit,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
 
     pick = sub.add_parser("pick", help="simulate the UR5e picking an object from the table and lifting it")
-    pick.add_argument("--object", help="object id (see models/objects)")
-    pick.add_argument("--mounting", choices=["inward", "outward"], help="2FG7 finger mounting")
+    pick.add_argument("--object", help="object id (see models/objects), or all")
+    pick.add_argument("--mounting", choices=["inward", "outward", "both"], help="2FG7 finger mounting")
     pick.add_argument("--scenario", help="scenario name in models/scenarios or a YAML path (default: default)")
     pick.add_argument("--seed", type=int)
     pick.add_argument("--meshcat", action="store_true", help="serve a live Meshcat viewer")

@@ -69,3 +69,72 @@ class GraspCandidate:
     width_m: float
     quality: float
     contact_points_O_m: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+
+
+class ReceivingGraspType(str, enum.Enum):
+    """How the receiver's hand is shaped, by grasp stability (Cutkosky & Howe 1990)."""
+
+    OPEN_PALM = "open_palm"
+    PRECISION = "precision"
+    POWER = "power"
+
+
+@dataclass(frozen=True)
+class HandPose:
+    """MANO-compatible hand parameters of one hand.
+
+    ``theta_rad`` (16, 3) axis-angle: the root's global orientation first, then three
+    joints per finger, proximal to distal, in MANO's finger order: index, middle, pinky,
+    ring, thumb. ``translation_m`` (3,) is added to every posed vertex and joint, as in
+    MANO (the root rotates about the root joint of the shaped template). ``beta`` (10,)
+    shape coefficients.
+    """
+
+    side: Hand
+    theta_rad: np.ndarray
+    translation_m: np.ndarray
+    beta: np.ndarray = field(default_factory=lambda: np.zeros(10))
+
+    def __post_init__(self):
+        if np.shape(self.theta_rad) != (16, 3):
+            raise ValueError(f"HandPose.theta_rad must be (16, 3) axis-angle, got {np.shape(self.theta_rad)}")
+        if np.shape(self.translation_m) != (3,):
+            raise ValueError(f"HandPose.translation_m must be (3,), got {np.shape(self.translation_m)}")
+        if np.shape(self.beta) != (10,):
+            raise ValueError(f"HandPose.beta must be (10,), got {np.shape(self.beta)}")
+
+
+@dataclass(frozen=True)
+class HandFrame:
+    """The paper's hand frame: centre c (mean of the hand's vertices), direction d (wrist
+    to the tip of the middle finger), palm normal p (out of the palm), and
+    R = [d, p x d, p] after making p orthogonal to d. ``degenerate`` is True when d and p
+    were (nearly) parallel, in which case R is a best effort and ``note`` says so."""
+
+    center_m: np.ndarray
+    direction: np.ndarray
+    palm_normal: np.ndarray
+    R: np.ndarray
+    degenerate: bool = False
+    note: str = ""
+
+    def as_matrix(self) -> np.ndarray:
+        X = np.eye(4)
+        X[:3, :3] = self.R
+        X[:3, 3] = self.center_m
+        return X
+
+
+@dataclass(frozen=True)
+class HandObservation:
+    """What hand perception reports from one RGB-D frame (world frame)."""
+
+    found: bool
+    side: Hand | None = None
+    frame: HandFrame | None = None
+    keypoints_W_m: np.ndarray | None = None  # (21, 3)
+    pose: HandPose | None = None
+    fit_rmse_m: float = float("nan")
+    fit_quality: float = 0.0  # 0..1, share of observed points within 1 cm of the fitted hand
+    num_points: int = 0
+    reason: str = ""

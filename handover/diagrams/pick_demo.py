@@ -40,6 +40,7 @@ class PickReport:
     sim_time_s: float = float("nan")
     wall_time_s: float = float("nan")
     record_html: str = ""
+    no_fitting_grasp: bool = False  # no grasp fits this object with this mounting
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -75,7 +76,10 @@ def run_pick(
             avoid_usage_region=avoid_usage_region, seed=scenario.seed,
         )
     except NoFeasibleGrasp as e:
-        return PickReport(obj.id, scenario.gripper_mounting, False, str(e), planning_s=time.perf_counter() - t0)
+        return PickReport(
+            obj.id, scenario.gripper_mounting, False, str(e), planning_s=time.perf_counter() - t0,
+            no_fitting_grasp=e.no_fit,
+        )
     planning_s = time.perf_counter() - t0
     if meshcat is None and record_html:
         meshcat = Meshcat()
@@ -121,7 +125,7 @@ def run_pick(
         Path(record_html).write_text(meshcat.StaticHtml())
         html = str(record_html)
     width = station.GetOutputPort("gripper.state_measured").Eval(station_context)[0]
-    success = lifted > 0.9 * plan.lift_height_m and slip < 0.01 and width > 0.0005
+    success = bool(lifted > 0.9 * plan.lift_height_m and slip < 0.01 and width > 0.0005)
     reason = "" if success else (
         f"object rose {lifted * 100:.1f} cm of {plan.lift_height_m * 100:.0f} cm, slipped {slip * 100:.1f} cm in the grip"
     )

@@ -4,7 +4,7 @@ Loaded with Drake's typed YAML loader, so every field has a type and a default a
 file names only what it changes. One scenario file per use lives in models/scenarios/.
 """
 
-from __future__ import annotations
+
 
 import dataclasses
 import math
@@ -45,8 +45,7 @@ def _look_at(eye, target) -> Transform:
     eye, target = np.asarray(eye, float), np.asarray(target, float)
     z = target - eye
     z /= np.linalg.norm(z)
-    down = np.array([0.0, 0.0, -1.0])
-    x = np.cross(z, down)
+    x = np.cross(z, [0.0, 0.0, 1.0])  # image right = forward x world up
     if np.linalg.norm(x) < 1e-6:  # looking straight down: image "right" is world -y
         x = np.array([0.0, -1.0, 0.0])
     x /= np.linalg.norm(x)

@@ -47,8 +47,9 @@ from pydrake.multibody.tree import PdControllerGains, SpatialInertia, UnitInerti
 from pydrake.perception import BaseField, DepthImageToPointCloud
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
-from pydrake.systems.sensors import CameraInfo, ColorRenderCamera, DepthRenderCamera, RgbdSensor
+from pydrake.systems.primitives import SharedPointerSystem, StateInterpolatorWithDiscreteDerivative
+from pydrake.geometry import ColorRenderCamera, DepthRenderCamera
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from handover.diagrams.scenario import CameraConfig, Scenario
 from handover.modelgen import gripper_2fg7
@@ -80,6 +81,11 @@ class HardwareClients:
     rtde_factory: Callable | None = None
     xmlrpc_proxy_factory: Callable | None = None
     realsense_module: Any = None
+    # Check each address answers before connecting; None: only for the real libraries.
+    probe_connections: bool | None = None
+
+    def probes(self, factory) -> bool:
+        return factory is None if self.probe_connections is None else self.probe_connections
 
 
 def MakeStation(
@@ -165,7 +171,7 @@ def _apply_object(plant: MultibodyPlant, scenario: Scenario) -> None:
     instance = make_parser(plant).AddModels(str(obj.sdf_path))[0]
     plant.RenameModelInstance(instance, "object")
     body = plant.GetBodyByName(f"{obj.id}_body", instance)
-    plant.SetDefaultFreeBodyPose(body, object_pose_on_table(scenario))
+    plant.SetDefaultFloatingBaseBodyPose(body, object_pose_on_table(scenario))
 
 
 def object_pose_on_table(scenario: Scenario) -> RigidTransform:
@@ -196,7 +202,8 @@ def _apply_arm_driver(builder: DiagramBuilder, plant: MultibodyPlant, arm, scena
         StateInterpolatorWithDiscreteDerivative(6, scenario.time_step_s, suppress_initial_transient=True),
     )
     builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(arm))
-    controller_plant = _make_arm_controller_plant(scenario)
+    # The diagram must own the controller plant: InverseDynamics keeps only a pointer.
+    controller_plant = SharedPointerSystem.AddToBuilder(builder, _make_arm_controller_plant(scenario))
     gravity = builder.AddNamedSystem(
         "ur5e.gravity_compensation",
         InverseDynamics(controller_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),

@@ -60,15 +60,19 @@ class GripperGeometry:
 @dataclass(frozen=True)
 class GraspSearchConfig:
     friction_coefficient: float = 0.5
-    num_seed_points: int = 400
+    num_seed_points: int = 200  # kept from a pool, after a cheap depth check
+    num_seed_pool: int = 1500
     num_approach_angles: int = 12
+    # The TCP backed off along the approach, so a pad may cover only the end of a part
+    # (a bottle's cap, a rim) without reaching the wider part behind it.
+    approach_offsets_m: tuple[float, ...] = (0.0, 0.012, 0.02)
     contact_band_m: float = 0.002  # points this close to a pad face count as in contact
     min_contact_points: int = 3
     avoid_usage_region: bool = True
     # Only approaches whose z component in the support frame is below this are kept
     # (None: any). A table pick uses 0.3: from above or the side, never from below.
     max_approach_up_component: float | None = None
-    support_clearance_m: float = 0.004  # every gripper corner stays this far above z = 0
+    support_clearance_m: float = 0.002  # every gripper corner stays this far above z = 0
     seed: int = 0
 
 
@@ -92,6 +96,19 @@ def _frames(centers: np.ndarray, closing: np.ndarray, approach: np.ndarray) -> n
     return X
 
 
+def _in_frames(P: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Points P (M,3) in K frames (R (K,3,3), origins c (K,3)): (3, M, K) float32.
+
+    One GEMM for all frames, which is ~30x faster than a batched einsum here.
+    """
+    K = len(R)
+    R32 = R.astype(np.float32)
+    R_flat = R32.transpose(1, 2, 0).reshape(3, 3 * K)  # [a, b*K + k] = R[k, a, b]
+    out = (P.astype(np.float32) @ R_flat).reshape(len(P), 3, K)
+    offset = np.einsum("ka,kab->bk", c.astype(np.float32), R32)  # c expressed in each frame
+    return (out - offset[None]).transpose(1, 0, 2)
+
+
 def evaluate_grasps(
     X_OG: np.ndarray,
     cloud: ObjectPointCloud,
@@ -100,74 +117,103 @@ def evaluate_grasps(
     X_SO: np.ndarray | None = None,
 ) -> GraspEvaluation:
     """Judges grasps X_OG (K,4,4) on `cloud`. X_SO places the object on a support plane
-    z = 0 of frame S (a table); None means no support to keep clear of."""
+    z = 0 of frame S (a table); None means no support to keep clear of.
+
+    Checks run cheapest first and each later one only on the candidates still alive.
+    """
     X_OG = np.array(X_OG, dtype=float, copy=True)
     K = len(X_OG)
-    P = cloud.points_O_m
-    N = cloud.normals_O
-    R = X_OG[:, :3, :3]
-    c = X_OG[:, :3, 3]
-    # Points and normals in each candidate's frame: (K, M, 3).
-    P_G = np.einsum("kji,kmj->kmi", R, P[None, :, :] - c[:, None, :])
+    reason = np.full(K, "", dtype=object)
+    width = np.zeros(K)
+    quality = np.zeros(K)
     hy, hz = gripper.pad_half_y_m, gripper.pad_half_z_m
     open_half = gripper.max_width_m / 2
-    in_pads = (np.abs(P_G[..., 1]) < hy) & (np.abs(P_G[..., 2]) < hz)
-    between = in_pads & (np.abs(P_G[..., 0]) < open_half)
-    reason = np.full(K, "", dtype=object)
-    x = P_G[..., 0]
-    has = between.any(axis=1)
-    reason[~has] = "nothing between the fingers"
-    x_max = np.where(between, x, -np.inf).max(axis=1)
-    x_min = np.where(between, x, np.inf).min(axis=1)
-    width = np.where(has, x_max - x_min, 0.0)
-    shift = np.where(has, (x_max + x_min) / 2, 0.0)
+
+    def fail(indices: np.ndarray, mask: np.ndarray, why: str) -> np.ndarray:
+        reason[indices[mask]] = why
+        return ~mask
+
+    alive = np.arange(K)
+    if X_SO is not None and config.max_approach_up_component is not None:
+        up = (X_SO[None] @ X_OG)[:, 2, 2]  # z of the approach axis on the support
+        alive = alive[fail(alive, up > config.max_approach_up_component, "approach from below the table")]
+    # Width: the fingers stop at the outermost points inside the pads' footprint.
+    R = X_OG[alive, :3, :3]
+    x, y, z = _in_frames(cloud.points_O_m, R, X_OG[alive, :3, 3])  # each (M, K')
+    ay = np.abs(y)
+    between = (ay < hy) & (np.abs(z) < hz) & (np.abs(x) < open_half)
+    has = between.any(axis=0)
+    x_max = np.where(between, x, -np.inf).max(axis=0)
+    x_min = np.where(between, x, np.inf).min(axis=0)
+    x_max[~has] = 0.0
+    x_min[~has] = 0.0
+    w = (x_max - x_min).astype(float)
+    shift = ((x_max + x_min) / 2).astype(float)
+    width[alive] = w
     # Recentre the TCP between the contacts (the 2FG7 closes symmetrically).
-    X_OG[:, :3, 3] += R[:, :, 0] * shift[:, None]
-    x = x - shift[:, None]
-    half = width / 2
-    too_wide = has & (width > gripper.max_width_m - 2 * gripper.approach_clearance_m)
-    too_narrow = has & (width < gripper.min_width_m + gripper.squeeze_margin_m)
-    reason[too_narrow & (reason == "")] = "narrower than the fingers close"
-    reason[too_wide & (reason == "")] = "wider than the fingers open"
-    # Swept volumes of the approach: open fingers and body, from the flange side.
-    z = P_G[..., 2]
-    ay = np.abs(P_G[..., 1])
+    X_OG[alive, :3, 3] += R[:, :, 0] * shift[:, None]
+    bad = ~has
+    reason[alive[bad]] = "nothing between the fingers"
+    narrow = has & (w < gripper.min_width_m + gripper.squeeze_margin_m)
+    reason[alive[narrow]] = "narrower than the fingers close"
+    wide = has & ~narrow & (w > gripper.max_width_m - 2 * gripper.approach_clearance_m)
+    reason[alive[wide]] = "wider than the fingers open"
+    keep = ~(bad | narrow | wide)
+    alive, x, ay, z, between = alive[keep], x[:, keep], ay[:, keep], z[:, keep], between[:, keep]
+    x = x - shift[keep][None, :].astype(np.float32)
+    half = (width[alive] / 2).astype(np.float32)
+    if X_SO is not None:
+        corners = gripper.box_corners_G(gripper.max_width_m)
+        X_SG = X_SO[None] @ X_OG[alive]
+        z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
+        keep = fail(alive, z_S.min(axis=1) < config.support_clearance_m, "gripper hits the table")
+        alive, x, ay, z, between, half = alive[keep], x[:, keep], ay[:, keep], z[:, keep], between[:, keep], half[keep]
+    # Swept volumes of the approach: the open fingers and the body, from the flange side.
     ax = np.abs(x)
     finger_sweep = (ay < hy) & (z < hz) & (ax > open_half - gripper.approach_clearance_m) & (
         ax < open_half + gripper.finger_thickness_m
     )
-    # Points between the fingers but beyond the pads' reach are fine; points beside
-    # the closed width inside the pad footprint are the contacts, not collisions.
     body_sweep = (ax < gripper.body_half_x_m) & (ay < gripper.body_half_y_m) & (z < -hz)
-    collides = (finger_sweep | body_sweep).any(axis=1)
-    reason[collides & (reason == "")] = "gripper collides with the object on approach"
+    keep = fail(alive, (finger_sweep | body_sweep).any(axis=0), "gripper collides with the object on approach")
+    alive, x, between, half = alive[keep], x[:, keep], between[:, keep], half[keep]
     # Friction cones at the two contact bands.
+    # Only surface that faces a pad can bear its load: a flat pad pressing along -x
+    # touches points whose normal has a +x component; edges and tangent faces in the
+    # band (a box's top rim) carry nothing.
     band = config.contact_band_m
-    plus = between & (x > half[:, None] - band)
-    minus = between & (x < -half[:, None] + band)
-    N_x = np.einsum("kj,mj->km", R[:, :, 0], N)  # normals along the closing axis
-    cos_cone = 1.0 / math.sqrt(1.0 + config.friction_coefficient**2)
-    n_plus = plus.sum(axis=1)
-    n_minus = minus.sum(axis=1)
-    cos_plus = np.where(plus, N_x, 0.0).sum(axis=1) / np.maximum(n_plus, 1)
-    cos_minus = np.where(minus, -N_x, 0.0).sum(axis=1) / np.maximum(n_minus, 1)
-    quality = np.minimum(cos_plus, cos_minus)
+    N_x = cloud.normals_O.astype(np.float32) @ X_OG[alive, :3, 0].T.astype(np.float32)  # (M, K')
+    plus = between & (x > half[None, :] - band) & (N_x > 0.2)
+    minus = between & (x < -half[None, :] + band) & (N_x < -0.2)
+    n_plus = plus.sum(axis=0)
+    n_minus = minus.sum(axis=0)
+    cos_plus = np.where(plus, N_x, 0.0).sum(axis=0) / np.maximum(n_plus, 1)
+    cos_minus = np.where(minus, -N_x, 0.0).sum(axis=0) / np.maximum(n_minus, 1)
+    q = np.minimum(cos_plus, cos_minus).astype(float)
+    quality[alive] = q
     few = (n_plus < config.min_contact_points) | (n_minus < config.min_contact_points)
-    reason[few & (reason == "")] = "too little contact"
-    reason[(quality < cos_cone) & (reason == "")] = "contacts outside the friction cone"
+    keep = fail(alive, few, "too little contact")
+    cos_cone = 1.0 / math.sqrt(1.0 + config.friction_coefficient**2)
+    keep &= fail(alive, keep & (q < cos_cone), "contacts outside the friction cone")
     if config.avoid_usage_region:
-        touches_usage = ((plus | minus) & cloud.usage_mask[None, :]).any(axis=1)
-        reason[touches_usage & (reason == "")] = "touches the human-usage region"
-    if X_SO is not None:
-        corners = gripper.box_corners_G(gripper.max_width_m)
-        X_SG = X_SO[None] @ X_OG
-        z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
-        reason[(z_S.min(axis=1) < config.support_clearance_m) & (reason == "")] = "gripper hits the table"
-        if config.max_approach_up_component is not None:
-            up = X_SG[:, 2, 2]  # z of the approach axis in S
-            reason[(up > config.max_approach_up_component) & (reason == "")] = "approach from below the table"
+        touches = ((plus | minus) & cloud.usage_mask[:, None]).any(axis=0)
+        keep &= fail(alive, keep & touches, "touches the human-usage region")
     ok = reason == ""
     return GraspEvaluation(ok=ok, X_OG=X_OG, width_m=width, quality=quality, reason=reason)
+
+
+def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
+    """Backs each downward grasp off along its approach until the gripper clears the
+    support: a flat object on a table is held by the lower end of the pads only."""
+    X_OG = X_OG.copy()
+    corners = gripper.box_corners_G(gripper.max_width_m)
+    X_SG = X_SO[None] @ X_OG
+    z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
+    approach_down = -X_SG[:, 2, 2]  # > 0 when the approach points down
+    deficit = clearance_m + 1e-4 - z_S.min(axis=1)
+    lift = (deficit > 0) & (approach_down > 0.2)
+    back_off = np.where(lift, deficit / np.maximum(approach_down, 0.2), 0.0)
+    X_OG[:, :3, 3] -= X_OG[:, :3, 2] * back_off[:, None]
+    return X_OG
 
 
 def sample_antipodal_grasps(
@@ -179,16 +225,21 @@ def sample_antipodal_grasps(
     """Feasible candidates (best quality first) and a count of why the others failed."""
     rng = np.random.default_rng(config.seed)
     P, N = cloud.points_O_m, cloud.normals_O
-    seeds = rng.choice(len(P), size=min(config.num_seed_points, len(P)), replace=False)
+    pool = rng.choice(len(P), size=min(config.num_seed_pool, len(P)), replace=False)
     # Closing axis against the seed normal; centre midway to the far side of the object
     # along that line (the outermost point within 3 mm of it).
-    closing = -N[seeds]
-    rel = P[None, :, :] - P[seeds][:, None, :]
+    closing = -N[pool]
+    rel = P[None, :, :] - P[pool][:, None, :]
     along = np.einsum("smj,sj->sm", rel, closing)
-    off = np.linalg.norm(rel - along[..., None] * closing[:, None, :], axis=2)
-    on_line = (off < 0.003) & (along > 0)
+    off_sq = np.einsum("smj,smj->sm", rel, rel) - along**2
+    on_line = (off_sq < 0.003**2) & (along > 0)
     depth = np.where(on_line, along, 0.0).max(axis=1)
-    centers = P[seeds] + closing * (depth / 2)[:, None]
+    # The line's depth is a lower bound of the width the pads meet: seeds deeper than the
+    # open fingers cannot fit, so spend the candidates elsewhere.
+    fits = depth < gripper.max_width_m
+    seeds_idx = np.flatnonzero(fits)[: config.num_seed_points]
+    closing, depth = closing[seeds_idx], depth[seeds_idx]
+    centers = P[pool[seeds_idx]] + closing * (depth / 2)[:, None]
     # Approach directions perpendicular to the closing axis.
     helper = np.where(np.abs(closing[:, 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
     u = np.cross(closing, helper)
@@ -198,11 +249,17 @@ def sample_antipodal_grasps(
     approach = (np.cos(angles)[None, :, None] * u[:, None, :] + np.sin(angles)[None, :, None] * v[:, None, :]).reshape(-1, 3)
     closing_k = np.repeat(closing, len(angles), axis=0)
     centers_k = np.repeat(centers, len(angles), axis=0)
+    offsets = np.asarray(config.approach_offsets_m)
+    centers_k = (centers_k[None] - offsets[:, None, None] * approach[None]).reshape(-1, 3)
+    closing_k = np.tile(closing_k, (len(offsets), 1))
+    approach = np.tile(approach, (len(offsets), 1))
     X = _frames(centers_k, closing_k, approach)
+    if X_SO is not None:
+        X = _lift_clear_of_support(X, X_SO, gripper, config.support_clearance_m)
     candidates: list[GraspCandidate] = []
     reasons: dict[str, int] = {}
-    for start in range(0, len(X), 512):
-        ev = evaluate_grasps(X[start : start + 512], cloud, gripper, config, X_SO)
+    for start in range(0, len(X), 2048):
+        ev = evaluate_grasps(X[start : start + 2048], cloud, gripper, config, X_SO)
         for r in ev.reason[~ev.ok]:
             reasons[r] = reasons.get(r, 0) + 1
         for k in np.flatnonzero(ev.ok):

@@ -35,7 +35,7 @@ PAD_FRICTION = 1.0
 # rotor inertia x gear ratio^2. Assumed order of magnitude for a small geared drive.
 ROTOR_INERTIA_KG_M2 = 2.0e-6
 GEAR_RATIO_RAD_PER_M = 1000.0
-PAD_HYDROELASTIC_MODULUS_PA = 2.0e6
+PAD_HYDROELASTIC_MODULUS_PA = 5.0e7  # a thin rubber face on aluminium: stiff overall
 
 
 @dataclass(frozen=True)

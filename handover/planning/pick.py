@@ -21,9 +21,10 @@ from handover.types import FingerMounting, GraspCandidate
 class NoFeasibleGrasp(RuntimeError):
     """No grasp fits the object, or none that fits is reachable; the message says why."""
 
-    def __init__(self, message: str, reasons: dict[str, int] | None = None):
+    def __init__(self, message: str, reasons: dict[str, int] | None = None, *, no_fit: bool = False):
         super().__init__(message)
         self.reasons = reasons or {}
+        self.no_fit = no_fit  # True: no grasp fits at all; False: fitting grasps are unreachable
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,12 @@ class PickPlan:
         return PiecewisePolynomial.FirstOrderHold(self.gripper_times_s, self.gripper_widths_m.reshape(1, -1))
 
 
+def grip_force_for_mass_n(mass_kg: float) -> float:
+    """A grip force with margin for the object's weight and the torque of an off-centre
+    grasp: 60 N for light objects, up to the 2FG7's 140 N from about 0.55 kg."""
+    return float(np.clip(60.0 + 150.0 * mass_kg, 60.0, 140.0))
+
+
 def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray) -> float:
     X_WG = X_WO @ g.X_OG
     downward = -X_WG[2, 2]  # 1 for a top-down approach
@@ -80,15 +87,17 @@ def plan_table_pick(
     *,
     lift_height_m: float = 0.20,
     pregrasp_distance_m: float = 0.10,
-    grip_force_n: float = 80.0,
+    grip_force_n: float | None = None,
     avoid_usage_region: bool = False,
-    num_points: int = 4096,
+    num_points: int = 2048,
     seed: int = 0,
     timing: PickTiming = PickTiming(),
     max_ik_attempts: int = 40,
 ) -> PickPlan:
     """A pick of `object_model` lying at X_WO; raises NoFeasibleGrasp with the reasons."""
     gripper = GripperGeometry.for_mounting(mounting)
+    if grip_force_n is None:
+        grip_force_n = grip_force_for_mass_n(object_model.mass_kg)
     cloud = object_model.sample_point_cloud(num_points, seed)
     config = GraspSearchConfig(
         avoid_usage_region=avoid_usage_region, max_approach_up_component=0.3, seed=seed
@@ -100,6 +109,7 @@ def plan_table_pick(
             f"no fitting grasp for {object_model.id} with the {FingerMounting(mounting).value} mounting "
             f"({gripper.min_width_m * 1000:.0f}-{gripper.max_width_m * 1000:.0f} mm): {top}",
             rejected,
+            no_fit=True,
         )
     com_O = np.asarray(object_model.com_O_m)
     ranked = sorted(candidates, key=lambda g: -_table_pick_score(g, X_WO, com_O))

@@ -34,7 +34,7 @@
       <geometry><box size="0.019 0.032 0.045"/></geometry>
       <drake:proximity_properties>
         <drake:compliant_hydroelastic/>
-        <drake:hydroelastic_modulus value="2e+06"/>
+        <drake:hydroelastic_modulus value="5e+07"/>
         <drake:mesh_resolution_hint value="0.005"/>
         <drake:hunt_crossley_dissipation value="3.0"/>
         <drake:relaxation_time value="0.01"/>
@@ -75,7 +75,7 @@
       <geometry><box size="0.019 0.032 0.045"/></geometry>
       <drake:proximity_properties>
         <drake:compliant_hydroelastic/>
-        <drake:hydroelastic_modulus value="2e+06"/>
+        <drake:hydroelastic_modulus value="5e+07"/>
         <drake:mesh_resolution_hint value="0.005"/>
         <drake:hunt_crossley_dissipation value="3.0"/>
         <drake:relaxation_time value="0.01"/>
