@@ -64,10 +64,13 @@ def _cmd_pick(args) -> int:
 
 
 def _print_pick(report) -> None:
+    import numpy as np
+
     if report.success:
         print(
             f"  picked the {report.object_id}: grasp width {report.grasp_width_m * 1000:.1f} mm, "
             f"lifted {report.lifted_m * 100:.1f} cm, slip {report.slip_m * 1000:.1f} mm, "
+            f"twist {np.degrees(report.twist_rad):.1f} deg, "
             f"joint tracking within {report.max_tracking_error_rad * 1000:.2f} mrad"
         )
     else:

@@ -68,7 +68,9 @@ class GraspCandidate:
     X_OG: np.ndarray
     width_m: float
     quality: float
-    contact_points_O_m: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    contact_points_O_m: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))  # +x pad, -x pad
+    contact_support: int = 0  # sampled surface points under the less-loaded pad
+    contact_patch_radius_m: float = 0.0  # RMS radius of the smaller pad contact patch
 
 
 class ReceivingGraspType(str, enum.Enum):

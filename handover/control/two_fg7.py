@@ -21,7 +21,6 @@ class FingerServoGains:
     # fingers carry the drive's reflected inertia (see the URDF's rotor inertia).
     kp_n_per_m: float = 70000.0
     kd_n_s_per_m: float = 500.0
-    kp_sync_n_per_m: float = 30000.0  # keeps the fingers symmetric, as the linkage does
 
 
 def clamp_force_limit_n(force_n: float) -> float:
@@ -43,14 +42,18 @@ def finger_forces_n(
     geometry: MountingGeometry,
     gains: FingerServoGains = FingerServoGains(),
 ) -> np.ndarray:
-    """Forces on the two finger joints (closing positive), each within the force limit."""
+    """Forces on the two finger joints (closing positive), each within the force limit.
+
+    The fingers are coupled (the station adds the linkage as a constraint), so both get
+    the same force, computed from their mean travel: a blocked pair squeezes the object
+    with the force limit.
+    """
     target = width_to_finger_travel_m(width_command_m, geometry)
     limit = clamp_force_limit_n(force_limit_n)
-    q = np.asarray(q_m, float)
-    v = np.asarray(v_m_s, float)
-    sync = gains.kp_sync_n_per_m * (q[::-1] - q) / 2.0
-    raw = gains.kp_n_per_m * (target - q) - gains.kd_n_s_per_m * v + sync
-    return np.clip(raw, -limit, limit)
+    q = float(np.mean(q_m))
+    v = float(np.mean(v_m_s))
+    force = float(np.clip(gains.kp_n_per_m * (target - q) - gains.kd_n_s_per_m * v, -limit, limit))
+    return np.array([force, force])
 
 
 def measured_width_state(q_m: np.ndarray, v_m_s: np.ndarray, geometry: MountingGeometry) -> np.ndarray:

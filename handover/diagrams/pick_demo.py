@@ -34,7 +34,8 @@ class PickReport:
     grasp_width_m: float = float("nan")
     grasp_quality: float = float("nan")
     lifted_m: float = float("nan")  # rise of the object between grasp and the end of the lift
-    slip_m: float = float("nan")  # motion of the object in the gripper's frame during the lift
+    slip_m: float = float("nan")  # motion, in the gripper, of the object point held at the TCP
+    twist_rad: float = float("nan")  # rotation of the object in the grip during the lift
     max_tracking_error_rad: float = float("nan")
     planning_s: float = float("nan")
     sim_time_s: float = float("nan")
@@ -69,7 +70,8 @@ def run_pick(
     t0 = time.perf_counter()
     obj = load_object(scenario.object.id)
     X_WO = object_pose_on_table(scenario).GetAsMatrix4()
-    arm = ArmModel(scenario.mounting, scenario.table.size_m, scenario.table.center_xy_m)
+    # The arm's model knows the object where it lies, so the way to it avoids it.
+    arm = ArmModel(scenario.mounting, scenario.table.size_m, scenario.table.center_xy_m, obstacles=((obj.sdf_path, X_WO),))
     try:
         plan = plan_table_pick(
             arm, obj, X_WO, scenario.mounting, np.asarray(scenario.initial_joint_positions_rad),
@@ -116,7 +118,11 @@ def run_pick(
     wall = time.perf_counter() - t_sim0
     X_GO_end = X_GO()
     z_end = body.EvalPoseInWorld(plant_context).translation()[2]
-    slip = float(np.linalg.norm(X_GO_end.translation() - X_GO_closed.translation()))
+    # Slip: how far the object's material point that sat at the TCP when the fingers
+    # closed has moved in the gripper; twist: how far the object turned in the grip.
+    p_O_tcp = X_GO_closed.inverse().translation()
+    slip = float(np.linalg.norm(X_GO_end.multiply(p_O_tcp)))
+    twist = float(np.abs((X_GO_closed.rotation().inverse() @ X_GO_end.rotation()).ToAngleAxis().angle()))
     lifted = float(z_end - z_closed)
     html = ""
     if visualizer is not None and record_html:
@@ -127,11 +133,12 @@ def run_pick(
     width = station.GetOutputPort("gripper.state_measured").Eval(station_context)[0]
     success = bool(lifted > 0.9 * plan.lift_height_m and slip < 0.01 and width > 0.0005)
     reason = "" if success else (
-        f"object rose {lifted * 100:.1f} cm of {plan.lift_height_m * 100:.0f} cm, slipped {slip * 100:.1f} cm in the grip"
+        f"object rose {lifted * 100:.1f} cm of {plan.lift_height_m * 100:.0f} cm, slipped {slip * 100:.1f} cm "
+        f"and turned {np.degrees(twist):.0f} deg in the grip"
     )
     return PickReport(
         obj.id, scenario.gripper_mounting, success, reason,
         grasp_width_m=plan.grasp.width_m, grasp_quality=plan.grasp.quality,
-        lifted_m=lifted, slip_m=slip, max_tracking_error_rad=max_err,
+        lifted_m=lifted, slip_m=slip, twist_rad=twist, max_tracking_error_rad=max_err,
         planning_s=planning_s, sim_time_s=plan.t_end_s, wall_time_s=wall, record_html=html,
     )

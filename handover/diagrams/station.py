@@ -154,6 +154,10 @@ def _apply_robot(plant: MultibodyPlant, scenario: Scenario):
     plant.RenameModelInstance(gripper, GRIPPER)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
     plant.WeldFrames(plant.GetFrameByName("tool0", arm), plant.GetFrameByName("gripper_base", gripper))
+    # One motor drives both 2FG7 fingers through a linkage: they always move together.
+    plant.AddCouplerConstraint(
+        plant.GetJointByName("left_finger_joint", gripper), plant.GetJointByName("right_finger_joint", gripper), 1.0, 0.0
+    )
     gains = scenario.arm_tracking
     for i, name in enumerate(JOINT_NAMES):
         # Actuators made from the URDF's transmissions; SAP integrates their PD implicitly.

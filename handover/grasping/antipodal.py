@@ -83,6 +83,9 @@ class GraspEvaluation:
     width_m: np.ndarray
     quality: np.ndarray
     reason: np.ndarray  # (K,) str: "" when ok
+    contact_points_O_m: np.ndarray  # (K, 2, 3): centres of the +x and -x pad contacts
+    contact_support: np.ndarray  # (K,) int: points under the less-loaded pad
+    contact_patch_radius_m: np.ndarray  # (K,) RMS radius of the smaller contact patch
 
 
 def _frames(centers: np.ndarray, closing: np.ndarray, approach: np.ndarray) -> np.ndarray:
@@ -109,6 +112,13 @@ def _in_frames(P: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
     return (out - offset[None]).transpose(1, 0, 2)
 
 
+def _patch_rms(mask: np.ndarray, y: np.ndarray, z: np.ndarray, count: np.ndarray) -> np.ndarray:
+    n = np.maximum(count, 1)
+    m = mask.astype(np.float32)
+    var = lambda v: np.maximum((m * v * v).sum(axis=0) / n - ((m * v).sum(axis=0) / n) ** 2, 0.0)  # noqa: E731
+    return np.sqrt(var(y) + var(z)).astype(float)
+
+
 def evaluate_grasps(
     X_OG: np.ndarray,
     cloud: ObjectPointCloud,
@@ -126,6 +136,9 @@ def evaluate_grasps(
     reason = np.full(K, "", dtype=object)
     width = np.zeros(K)
     quality = np.zeros(K)
+    contacts = np.zeros((K, 2, 3))
+    support = np.zeros(K, dtype=int)
+    patch_radius = np.zeros(K)
     hy, hz = gripper.pad_half_y_m, gripper.pad_half_z_m
     open_half = gripper.max_width_m / 2
 
@@ -159,7 +172,7 @@ def evaluate_grasps(
     wide = has & ~narrow & (w > gripper.max_width_m - 2 * gripper.approach_clearance_m)
     reason[alive[wide]] = "wider than the fingers open"
     keep = ~(bad | narrow | wide)
-    alive, x, ay, z, between = alive[keep], x[:, keep], ay[:, keep], z[:, keep], between[:, keep]
+    alive, x, y, ay, z, between = alive[keep], x[:, keep], y[:, keep], ay[:, keep], z[:, keep], between[:, keep]
     x = x - shift[keep][None, :].astype(np.float32)
     half = (width[alive] / 2).astype(np.float32)
     if X_SO is not None:
@@ -167,7 +180,8 @@ def evaluate_grasps(
         X_SG = X_SO[None] @ X_OG[alive]
         z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
         keep = fail(alive, z_S.min(axis=1) < config.support_clearance_m, "gripper hits the table")
-        alive, x, ay, z, between, half = alive[keep], x[:, keep], ay[:, keep], z[:, keep], between[:, keep], half[keep]
+        alive, x, y, ay, z = alive[keep], x[:, keep], y[:, keep], ay[:, keep], z[:, keep]
+        between, half = between[:, keep], half[keep]
     # Swept volumes of the approach: the open fingers and the body, from the flange side.
     ax = np.abs(x)
     finger_sweep = (ay < hy) & (z < hz) & (ax > open_half - gripper.approach_clearance_m) & (
@@ -175,7 +189,7 @@ def evaluate_grasps(
     )
     body_sweep = (ax < gripper.body_half_x_m) & (ay < gripper.body_half_y_m) & (z < -hz)
     keep = fail(alive, (finger_sweep | body_sweep).any(axis=0), "gripper collides with the object on approach")
-    alive, x, between, half = alive[keep], x[:, keep], between[:, keep], half[keep]
+    alive, x, y, z, between, half = alive[keep], x[:, keep], y[:, keep], z[:, keep], between[:, keep], half[keep]
     # Friction cones at the two contact bands.
     # Only surface that faces a pad can bear its load: a flat pad pressing along -x
     # touches points whose normal has a +x component; edges and tangent faces in the
@@ -190,6 +204,12 @@ def evaluate_grasps(
     cos_minus = np.where(minus, -N_x, 0.0).sum(axis=0) / np.maximum(n_minus, 1)
     q = np.minimum(cos_plus, cos_minus).astype(float)
     quality[alive] = q
+    support[alive] = np.minimum(n_plus, n_minus)
+    P32 = cloud.points_O_m.astype(np.float32)
+    contacts[alive, 0] = (plus.T.astype(np.float32) @ P32) / np.maximum(n_plus, 1)[:, None]
+    contacts[alive, 1] = (minus.T.astype(np.float32) @ P32) / np.maximum(n_minus, 1)[:, None]
+    # How far each patch spreads over its pad: it decides the torque a grip can resist.
+    patch_radius[alive] = np.minimum(_patch_rms(plus, y, z, n_plus), _patch_rms(minus, y, z, n_minus))
     few = (n_plus < config.min_contact_points) | (n_minus < config.min_contact_points)
     keep = fail(alive, few, "too little contact")
     cos_cone = 1.0 / math.sqrt(1.0 + config.friction_coefficient**2)
@@ -198,7 +218,10 @@ def evaluate_grasps(
         touches = ((plus | minus) & cloud.usage_mask[:, None]).any(axis=0)
         keep &= fail(alive, keep & touches, "touches the human-usage region")
     ok = reason == ""
-    return GraspEvaluation(ok=ok, X_OG=X_OG, width_m=width, quality=quality, reason=reason)
+    return GraspEvaluation(
+        ok=ok, X_OG=X_OG, width_m=width, quality=quality, reason=reason,
+        contact_points_O_m=contacts, contact_support=support, contact_patch_radius_m=patch_radius,
+    )
 
 
 def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
@@ -258,11 +281,20 @@ def sample_antipodal_grasps(
         X = _lift_clear_of_support(X, X_SO, gripper, config.support_clearance_m)
     candidates: list[GraspCandidate] = []
     reasons: dict[str, int] = {}
+    pruned = int((~fits).sum())
+    if pruned:  # counted as the candidates they would have made
+        reasons["wider than the fingers open"] = pruned * config.num_approach_angles * len(config.approach_offsets_m)
     for start in range(0, len(X), 2048):
         ev = evaluate_grasps(X[start : start + 2048], cloud, gripper, config, X_SO)
         for r in ev.reason[~ev.ok]:
             reasons[r] = reasons.get(r, 0) + 1
         for k in np.flatnonzero(ev.ok):
-            candidates.append(GraspCandidate(X_OG=ev.X_OG[k], width_m=float(ev.width_m[k]), quality=float(ev.quality[k])))
+            candidates.append(
+                GraspCandidate(
+                    X_OG=ev.X_OG[k], width_m=float(ev.width_m[k]), quality=float(ev.quality[k]),
+                    contact_points_O_m=ev.contact_points_O_m[k], contact_support=int(ev.contact_support[k]),
+                    contact_patch_radius_m=float(ev.contact_patch_radius_m[k]),
+                )
+            )
     candidates.sort(key=lambda g: -g.quality)
     return candidates, reasons

@@ -39,7 +39,10 @@ class ArmModel:
         mounting: FingerMounting | str = FingerMounting.INWARD,
         table_size_m=(1.4, 1.2, 0.05),
         table_center_xy_m=(0.35, 0.0),
+        obstacles: tuple[tuple[str, np.ndarray], ...] = (),
     ):
+        """`obstacles`: (SDF or URDF path, X_W_model) pairs welded into the world, e.g. the
+        object still lying on the table, which the arm must not sweep through."""
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = make_parser(plant)
@@ -50,6 +53,11 @@ class ArmModel:
         sx, sy, sz = table_size_m
         X_WT = RigidTransform([table_center_xy_m[0], table_center_xy_m[1], -sz / 2])
         plant.RegisterCollisionGeometry(plant.world_body(), X_WT, Box(sx, sy, sz), "table", ProximityProperties())
+        for k, (path, X_WM) in enumerate(obstacles):
+            instance = parser.AddModels(str(path))[0]
+            plant.RenameModelInstance(instance, f"obstacle_{k}")
+            body = plant.get_body(plant.GetBodyIndices(instance)[0])  # the model's (single) base body
+            plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(np.asarray(X_WM)))
         plant.Finalize()
         self.plant = plant
         self.diagram = builder.Build()
@@ -78,6 +86,12 @@ class ArmModel:
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.5)
         return min((p.distance for p in pairs), default=0.5)
+
+    def path_min_distance_m(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> float:
+        """Smallest robot-world distance along the straight joint-space segment."""
+        q_from, q_to = np.asarray(q_from, float), np.asarray(q_to, float)
+        n = max(2, int(np.ceil(np.max(np.abs(q_to - q_from)) / max_step_rad)) + 1)
+        return min(self.min_distance_m(q_from + (q_to - q_from) * s) for s in np.linspace(0.0, 1.0, n))
 
     def solve_ik(
         self,

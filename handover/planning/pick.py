@@ -8,6 +8,7 @@ optimisation) builds on the same grasp and IK pieces.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,12 +65,32 @@ def grip_force_for_mass_n(mass_kg: float) -> float:
     return float(np.clip(60.0 + 150.0 * mass_kg, 60.0, 140.0))
 
 
-def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray) -> float:
+# Pad (rubber, 1.0) on a typical object (0.6): Drake combines friction as 2ab/(a+b).
+GRIP_FRICTION = 0.75
+
+
+def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:
+    """Holding torque over the gravity torque about the closing axis (> 1 holds).
+
+    Two patches of RMS radius r squeezed with F resist about 2 * (2/3) mu F r of twist
+    (uniform-pressure disks); the object's weight twists it by m g times the lever of
+    its centre of mass about the grasp axis.
+    """
+    X_WG = X_WO @ g.X_OG
+    com_W = X_WO[:3, :3] @ com_O + X_WO[:3, 3]
+    weight = np.array([0.0, 0.0, -9.81 * mass_kg])
+    torque = abs(float(np.cross(com_W - X_WG[:3, 3], weight) @ X_WG[:3, 0]))
+    capacity = 2.0 * (2.0 / 3.0) * GRIP_FRICTION * grip_force_n * g.contact_patch_radius_m
+    return capacity / max(torque, 1e-9)
+
+
+def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, torque_margin: float) -> float:
+    """Prefer grasps from above, near the centre of mass, that resist twisting well."""
     X_WG = X_WO @ g.X_OG
     downward = -X_WG[2, 2]  # 1 for a top-down approach
     com_W = X_WO[:3, :3] @ com_O + X_WO[:3, 3]
     lever = float(np.linalg.norm((X_WG[:3, 3] - com_W)[:2]))
-    return g.quality + 0.3 * downward - 4.0 * lever
+    return g.quality + 0.3 * downward - 4.0 * lever + 0.5 * min(torque_margin, 4.0) / 4.0
 
 
 def _flip_about_approach(X: np.ndarray) -> np.ndarray:
@@ -93,6 +114,8 @@ def plan_table_pick(
     seed: int = 0,
     timing: PickTiming = PickTiming(),
     max_ik_attempts: int = 40,
+    hover_height_m: float = 0.12,
+    min_torque_margin: float = 1.5,
 ) -> PickPlan:
     """A pick of `object_model` lying at X_WO; raises NoFeasibleGrasp with the reasons."""
     gripper = GripperGeometry.for_mounting(mounting)
@@ -112,7 +135,16 @@ def plan_table_pick(
             no_fit=True,
         )
     com_O = np.asarray(object_model.com_O_m)
-    ranked = sorted(candidates, key=lambda g: -_table_pick_score(g, X_WO, com_O))
+    object_height_m = float(object_model.extents_m[2])
+    margins = [gravity_torque_margin(g, X_WO, com_O, object_model.mass_kg, grip_force_n) for g in candidates]
+    holding = [(g, m) for g, m in zip(candidates, margins) if m >= min_torque_margin]
+    if not holding:
+        raise NoFeasibleGrasp(
+            f"{len(candidates)} grasps fit {object_model.id} but none holds it against twisting "
+            f"(best torque margin {max(margins):.2f}, need {min_torque_margin})",
+            {"too little twist resistance": len(candidates)},
+        )
+    ranked = [g for g, m in sorted(holding, key=lambda gm: -_table_pick_score(gm[0], X_WO, com_O, gm[1]))]
     q_start = np.asarray(q_start, float)
     failures: dict[str, int] = {}
     for g in ranked[:max_ik_attempts]:
@@ -127,6 +159,18 @@ def plan_table_pick(
             if not pre.success:
                 failures["pre-grasp unreachable"] = failures.get("pre-grasp unreachable", 0) + 1
                 continue
+            # Reach the pre-grasp without sweeping through the object: straight in joint
+            # space if that is clear, else through a hover pose above it.
+            transit = [q_start, pre.q]
+            if arm.path_min_distance_m(q_start, pre.q) < 0.005:
+                X_hover = X_pre.copy()
+                X_hover[2, 3] = max(X_pre[2, 3], X_WO[2, 3] + object_height_m) + hover_height_m
+                hover = arm.solve_ik(X_hover, q_start, min_distance_m=0.01)
+                if not (hover.success and arm.path_min_distance_m(q_start, hover.q) >= 0.005
+                        and arm.path_min_distance_m(hover.q, pre.q) >= 0.005):
+                    failures["no collision-free way to the pre-grasp"] = failures.get("no collision-free way to the pre-grasp", 0) + 1
+                    continue
+                transit = [q_start, hover.q, pre.q]
             # A straight approach: IK along the line, each seeded by the last.
             approach_qs, q_prev, ok = [], pre.q, True
             for s in (0.5, 1.0):
@@ -145,15 +189,19 @@ def plan_table_pick(
             if not lift.success or np.max(np.abs(lift.q - q_prev)) > 0.8:
                 failures["lift unreachable"] = failures.get("lift unreachable", 0) + 1
                 continue
-            t = np.cumsum([0.0, timing.to_pregrasp_s, timing.approach_s / 2, timing.approach_s / 2, timing.close_s, timing.lift_s, timing.hold_s])
-            q_knots = np.column_stack([q_start, pre.q, approach_qs[0], approach_qs[1], approach_qs[1], lift.q, lift.q])
+            transit_times = [timing.to_pregrasp_s / (len(transit) - 1)] * (len(transit) - 1)
+            t = np.cumsum([0.0, *transit_times, timing.approach_s / 2, timing.approach_s / 2, timing.close_s, timing.lift_s, timing.hold_s])
+            q_knots = np.column_stack([*transit, approach_qs[0], approach_qs[1], approach_qs[1], lift.q, lift.q])
             geometry = gripper
-            t_grasp = t[3]
-            t_close_end = t[4]
+            t_grasp = t[len(transit) + 1]
+            t_close_end = t[len(transit) + 2]
             g_times = np.array([0.0, t_grasp + 0.1, t_grasp + 0.4, t[-1]])
             # Command the closed end of the range: the force limit, not the width, ends the squeeze.
             g_widths = np.array([geometry.max_width_m, geometry.max_width_m, geometry.min_width_m, geometry.min_width_m])
-            grasp = GraspCandidate(X_OG=X_OG, width_m=g.width_m, quality=g.quality)
+            flipped = X_OG is not g.X_OG
+            grasp = dataclasses.replace(
+                g, X_OG=X_OG, contact_points_O_m=g.contact_points_O_m[::-1] if flipped else g.contact_points_O_m
+            )
             return PickPlan(
                 grasp=grasp,
                 X_WG_grasp=X_WG,

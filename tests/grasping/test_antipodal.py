@@ -1,0 +1,68 @@
+"""Antipodal grasps for the 2FG7: widths, friction cones, collisions and the table."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, evaluate_grasps, sample_antipodal_grasps
+from handover.objects import load_object
+from handover.types import ObjectPointCloud
+
+
+def _box_cloud(size_m, n=3000, seed=0, usage_x_above=None) -> ObjectPointCloud:
+    mesh = trimesh.creation.box(extents=size_m)
+    mesh.apply_translation([0, 0, size_m[2] / 2])
+    points, faces = trimesh.sample.sample_surface(mesh, n, seed=seed)
+    usage = points[:, 0] > usage_x_above if usage_x_above is not None else np.zeros(n, bool)
+    return ObjectPointCloud("box", points, mesh.face_normals[faces], usage.astype(int), ("rest", "usage"), usage)
+
+
+def test_a_30_mm_box_fits_the_inward_mounting_at_its_true_width():
+    cloud = _box_cloud([0.10, 0.03, 0.06])
+    grasps, _ = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting("inward"))
+    assert len(grasps) >= 100
+    widths = np.array([g.width_m for g in grasps])
+    assert np.all((widths > 0.001) & (widths < 0.039))
+    assert np.any(np.abs(widths - 0.03) < 0.002)
+    for g in grasps[:20]:
+        R = g.X_OG[:3, :3]
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0
+
+
+def test_an_object_wider_than_the_fingers_open_has_no_grasp_and_says_why():
+    cloud = _box_cloud([0.10, 0.10, 0.10])
+    grasps, reasons = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting("inward"))
+    assert grasps == []
+    assert reasons.get("wider than the fingers open", 0) > 0
+
+
+def test_usage_region_is_never_touched_when_avoided():
+    cloud = _box_cloud([0.12, 0.03, 0.03], usage_x_above=0.0)
+    grasps, _ = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting("inward"), GraspSearchConfig(avoid_usage_region=True))
+    assert grasps
+    for g in grasps:
+        # Contacts lie in the pads' footprint: |y| < 16 mm around the TCP along the box.
+        assert g.X_OG[0, 3] < 0.0 + 1e-9 or abs(g.X_OG[0, 3]) > 0.016
+
+
+def test_table_picks_keep_the_gripper_above_the_table():
+    obj = load_object("knife")
+    cloud = obj.sample_point_cloud(2048, 0)
+    gripper = GripperGeometry.for_mounting("inward")
+    X_WO = np.eye(4)
+    grasps, _ = sample_antipodal_grasps(cloud, gripper, GraspSearchConfig(max_approach_up_component=0.3), X_SO=X_WO)
+    assert grasps
+    corners = gripper.box_corners_G(gripper.max_width_m)
+    for g in grasps:
+        z = (g.X_OG[:3, :3] @ corners.T).T[:, 2] + g.X_OG[2, 3]
+        assert z.min() >= 0.002 - 1e-9
+        assert g.X_OG[2, 2] <= 0.3
+
+
+def test_evaluation_rejects_a_grasp_through_the_object():
+    cloud = _box_cloud([0.03, 0.03, 0.2])
+    X = np.eye(4)
+    X[:3, 3] = [0, 0, 0.1]  # TCP inside a tall post, approaching along +z: the body hits it
+    ev = evaluate_grasps(X[None], cloud, GripperGeometry.for_mounting("inward"))
+    assert not ev.ok[0]
+    assert "collides" in ev.reason[0]
