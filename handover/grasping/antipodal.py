@@ -68,6 +68,7 @@ class GraspSearchConfig:
     approach_offsets_m: tuple[float, ...] = (0.0, 0.012, 0.02)
     contact_band_m: float = 0.002  # points this close to a pad face count as in contact
     min_contact_points: int = 3
+    min_contact_inset_m: float = 0.002  # contact centre from the fingertip's free end
     avoid_usage_region: bool = True
     # Only approaches whose z component in the support frame is below this are kept
     # (None: any). A table pick uses 0.3: from above or the side, never from below.
@@ -200,8 +201,19 @@ def evaluate_grasps(
     minus = between & (x < -half[None, :] + band) & (N_x < -0.2)
     n_plus = plus.sum(axis=0)
     n_minus = minus.sum(axis=0)
-    cos_plus = np.where(plus, N_x, 0.0).sum(axis=0) / np.maximum(n_plus, 1)
-    cos_minus = np.where(minus, -N_x, 0.0).sum(axis=0) / np.maximum(n_minus, 1)
+    # A flat pad on an edge or a curved patch presses along its own normal, which the
+    # surface supports if it lies inside the cone around the patch's mean normal.
+    N32 = cloud.normals_O.astype(np.float32)
+    N_y = N32 @ X_OG[alive, :3, 1].T.astype(np.float32)
+    N_z = N32 @ X_OG[alive, :3, 2].T.astype(np.float32)
+
+    def mean_normal_cos(mask: np.ndarray, sign: float) -> np.ndarray:
+        m = mask.astype(np.float32)
+        nx, ny, nz = ((m * a).sum(axis=0) for a in (N_x, N_y, N_z))
+        return sign * nx / np.maximum(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-9)
+
+    cos_plus = mean_normal_cos(plus, 1.0)
+    cos_minus = mean_normal_cos(minus, -1.0)
     q = np.minimum(cos_plus, cos_minus).astype(float)
     quality[alive] = q
     support[alive] = np.minimum(n_plus, n_minus)
@@ -211,6 +223,11 @@ def evaluate_grasps(
     # How far each patch spreads over its pad: it decides the torque a grip can resist.
     patch_radius[alive] = np.minimum(_patch_rms(plus, y, z, n_plus), _patch_rms(minus, y, z, n_minus))
     few = (n_plus < config.min_contact_points) | (n_minus < config.min_contact_points)
+    # A rubber pad carries little load near its free edge: the contact's centre must sit
+    # some way in from the fingertip's end (a flat object barely above a table fails).
+    z_plus = np.where(plus, z, 0.0).sum(axis=0) / np.maximum(n_plus, 1)
+    z_minus = np.where(minus, z, 0.0).sum(axis=0) / np.maximum(n_minus, 1)
+    few |= np.maximum(z_plus, z_minus) > hz - config.min_contact_inset_m
     keep = fail(alive, few, "too little contact")
     cos_cone = 1.0 / math.sqrt(1.0 + config.friction_coefficient**2)
     keep &= fail(alive, keep & (q < cos_cone), "contacts outside the friction cone")

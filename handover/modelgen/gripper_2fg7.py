@@ -96,7 +96,7 @@ def urdf_text(mounting: FingerMounting | str) -> str:
       <drake:proximity_properties>
         <drake:compliant_hydroelastic/>
         <drake:hydroelastic_modulus value="{PAD_HYDROELASTIC_MODULUS_PA:g}"/>
-        <drake:mesh_resolution_hint value="0.005"/>
+        <drake:mesh_resolution_hint value="0.002"/>
         <drake:hunt_crossley_dissipation value="3.0"/>
         <drake:relaxation_time value="0.01"/>
         <drake:mu_dynamic value="{PAD_FRICTION}"/>

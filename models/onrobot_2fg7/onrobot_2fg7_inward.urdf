@@ -35,7 +35,7 @@
       <drake:proximity_properties>
         <drake:compliant_hydroelastic/>
         <drake:hydroelastic_modulus value="5e+07"/>
-        <drake:mesh_resolution_hint value="0.005"/>
+        <drake:mesh_resolution_hint value="0.002"/>
         <drake:hunt_crossley_dissipation value="3.0"/>
         <drake:relaxation_time value="0.01"/>
         <drake:mu_dynamic value="1.0"/>
@@ -76,7 +76,7 @@
       <drake:proximity_properties>
         <drake:compliant_hydroelastic/>
         <drake:hydroelastic_modulus value="5e+07"/>
-        <drake:mesh_resolution_hint value="0.005"/>
+        <drake:mesh_resolution_hint value="0.002"/>
         <drake:hunt_crossley_dissipation value="3.0"/>
         <drake:relaxation_time value="0.01"/>
         <drake:mu_dynamic value="1.0"/>
