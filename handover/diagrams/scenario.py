@@ -110,6 +110,20 @@ class ArmTrackingConfig:
 
 
 @dataclass
+class ReceiverConfig:
+    """The simulated person receiving the object (simulation only; on hardware a real
+    person stands there). The hand's pose is sampled from `seed` as a person holds a
+    hand out in front of the robot; `side` and `grasp_type` may be fixed or "" (sampled)."""
+
+    enabled: bool = False
+    side: str = ""  # "left", "right" or "" (sampled)
+    grasp_type: str = ""  # "open_palm", "precision", "power" or "" (sampled)
+    seed: int = 0
+    joint_stiffness_nm_per_rad: float = 2.0
+    joint_damping_nms_per_rad: float = 0.05
+
+
+@dataclass
 class HardwareConfig:
     """Addresses of the real robot's parts, used when the station is built for hardware."""
 
@@ -132,6 +146,7 @@ class Scenario:
     cameras: list[CameraConfig] = field(default_factory=default_cameras)
     initial_joint_positions_rad: list[float] = field(default_factory=lambda: list(HOME_JOINT_POSITIONS_RAD))
     arm_tracking: ArmTrackingConfig = field(default_factory=ArmTrackingConfig)
+    receiver: ReceiverConfig = field(default_factory=ReceiverConfig)
     hardware: HardwareConfig = field(default_factory=HardwareConfig)
     seed: int = 0
 
@@ -167,6 +182,10 @@ class Scenario:
                 bad(f"cameras[{i}]", (c.width_px, c.height_px, c.focal_length_px), "sizes and focal length must be positive")
             if len(c.depth_range_m) != 2 or not (0 < c.depth_range_m[0] < c.depth_range_m[1]):
                 bad(f"cameras[{i}].depth_range_m", c.depth_range_m, "valid: [near, far] with 0 < near < far")
+        if self.receiver.side not in ("", "left", "right"):
+            bad("receiver.side", self.receiver.side, 'valid: "left", "right" or "" (sampled)')
+        if self.receiver.grasp_type not in ("", "open_palm", "precision", "power"):
+            bad("receiver.grasp_type", self.receiver.grasp_type, 'valid: "open_palm", "precision", "power" or ""')
         if len(self.table.size_m) != 3 or min(self.table.size_m) <= 0:
             bad("table.size_m", self.table.size_m, "it needs 3 positive sizes")
         return self

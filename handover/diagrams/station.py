@@ -24,6 +24,7 @@ from typing import Any, Callable
 import numpy as np
 from pydrake.geometry import (
     Box,
+    Capsule,
     ClippingRange,
     DepthRange,
     MakeRenderEngineVtk,
@@ -36,7 +37,8 @@ from pydrake.geometry import (
     Role,
 )
 from pydrake.geometry import AddContactMaterial, AddRigidHydroelasticProperties
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
@@ -120,9 +122,12 @@ def _make_sim_station(scenario: Scenario, meshcat: Meshcat | None) -> Diagram:
     _apply_table(plant, scenario)
     arm, gripper = _apply_robot(plant, scenario)
     _apply_object(plant, scenario)
+    receiver = _apply_receiver(plant, scenario) if scenario.receiver.enabled else None
     plant.Finalize()
     _apply_arm_driver(builder, plant, arm, scenario)
     _apply_gripper_driver(builder, plant, gripper, scenario)
+    if receiver is not None:
+        _apply_receiver_controller(builder, plant, scene_graph, scenario, *receiver)
     _apply_cameras(builder, scene_graph, scenario)
     _apply_sim_only_ports(builder, plant, scene_graph)
     if meshcat is not None:
@@ -176,6 +181,84 @@ def _apply_object(plant: MultibodyPlant, scenario: Scenario) -> None:
     plant.RenameModelInstance(instance, "object")
     body = plant.GetBodyByName(f"{obj.id}_body", instance)
     plant.SetDefaultFloatingBaseBodyPose(body, object_pose_on_table(scenario))
+
+
+def sample_receiver_hand(scenario: Scenario):
+    """The receiving hand the scenario's simulated person holds out (seeded)."""
+    from handover.hand import sample_receiving_hand
+
+    r = scenario.receiver
+    return sample_receiving_hand(
+        np.random.default_rng(r.seed), side=r.side or None, grasp_type=r.grasp_type or None
+    )
+
+
+def _apply_receiver(plant: MultibodyPlant, scenario: Scenario):
+    from handover.control.receiver import receiver_joint_positions
+    from handover.hand.rotations import axis_angle_to_matrix_np
+    from handover.modelgen import receiver_hand
+
+    hand = sample_receiver_hand(scenario)
+    instance = make_parser(plant).AddModels(str(receiver_hand.urdf_path(models_dir(), hand.side)))[0]
+    plant.RenameModelInstance(instance, "receiver")
+    X_W_palm = RigidTransform(RotationMatrix(axis_angle_to_matrix_np(hand.pose.theta_rad[0])), hand.pose.translation_m)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("palm", instance), X_W_palm)
+    q_receive = receiver_joint_positions(hand.pose.theta_rad, hand.side)
+    gains = PdControllerGains(p=scenario.receiver.joint_stiffness_nm_per_rad, d=scenario.receiver.joint_damping_nms_per_rad)
+    for joint, q in zip(receiver_hand.receiver_joints(), q_receive):
+        plant.GetJointByName(joint.name, instance).set_default_angle(q)
+        plant.GetJointActuatorByName(f"{joint.name}_muscle", instance).set_controller_gains(gains)
+    # The forearm, from the wrist to the elbow: part of the person the robot must avoid.
+    wrist, elbow = hand.pose.translation_m, hand.elbow_W_m
+    axis = (elbow - wrist) / np.linalg.norm(elbow - wrist)
+    length = float(np.linalg.norm(elbow - wrist)) - 0.04  # starts 4 cm behind the wrist joint
+    X_W_forearm = RigidTransform(_rotation_z_to(axis), wrist + axis * (0.04 + length / 2))
+    plant.RegisterCollisionGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", ProximityProperties())
+    plant.RegisterVisualGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", np.array([0.25, 0.35, 0.55, 1.0]))
+    return instance, hand, q_receive
+
+
+def _rotation_z_to(v: np.ndarray) -> RotationMatrix:
+    z = v / np.linalg.norm(v)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return RotationMatrix(np.column_stack([x, np.cross(z, x), z]))
+
+
+def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
+    from pydrake.systems.primitives import ConstantValueSource
+
+    from handover.control.receiver import ReceiverGrip, closed_joint_positions
+    from handover.systems.sim_receiver import SimulatedReceiverController
+
+    from handover.control.receiver import digit_of_joint
+    from handover.hand.skeleton import JOINT_NAMES
+
+    hand_geometries, palm_geometries, body_of, digit_of = [], [], {}, {}
+    for body_index in plant.GetBodyIndices(instance):
+        body = plant.get_body(body_index)
+        name = body.name()
+        digit = "palm" if name == "palm" else digit_of_joint(JOINT_NAMES.index(name[len("seg_"):])) if name.startswith("seg_") and not name.endswith("_flexed") else ""
+        for g in plant.GetCollisionGeometriesForBody(body):
+            hand_geometries.append(g)
+            body_of[g] = int(body_index)
+            digit_of[g] = digit
+            if name == "palm":
+                palm_geometries.append(g)
+    object_instance = plant.GetModelInstanceByName("object")
+    object_geometries = [g for b in plant.GetBodyIndices(object_instance) for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
+    grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive))
+    controller = builder.AddNamedSystem(
+        "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries)
+    )
+    controller.set_geometry_bodies(body_of, digit_of)
+    builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
+    builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("hand_state"))
+    builder.Connect(controller.GetOutputPort("desired_state"), plant.get_desired_state_input_port(instance))
+    builder.ExportOutput(controller.GetOutputPort("holding"), "sim.receiver.holding")
+    truth = builder.AddNamedSystem("receiver.true_hand", ConstantValueSource(AbstractValue.Make(hand)))
+    builder.ExportOutput(truth.get_output_port(), "sim.receiver.true_hand")
 
 
 def object_pose_on_table(scenario: Scenario) -> RigidTransform:

@@ -76,9 +76,9 @@ def test_masses_match_the_published_table(plant_and_instance):
 
 
 def test_every_model_parses_offline_and_generated_files_are_current(tmp_path):
-    from handover.modelgen import gripper_2fg7
+    from handover.modelgen import gripper_2fg7, receiver_hand
 
-    written = ur5e.write(tmp_path) + gripper_2fg7.write(tmp_path)
+    written = ur5e.write(tmp_path) + gripper_2fg7.write(tmp_path) + receiver_hand.write(tmp_path)
     for path in written:
         committed = models_dir() / path.relative_to(tmp_path)
         assert committed.read_bytes() == path.read_bytes(), f"{committed} is stale: run python -m handover.modelgen"
@@ -87,3 +87,7 @@ def test_every_model_parses_offline_and_generated_files_are_current(tmp_path):
         make_parser(plant).AddModels(str(gripper_2fg7.urdf_path(models_dir(), mounting)))
         plant.Finalize()
         assert plant.num_actuators() == 2
+    for side in ("left", "right"):
+        plant = MultibodyPlant(0.0)
+        make_parser(plant).AddModels(str(receiver_hand.urdf_path(models_dir(), side)))
+        plant.Finalize()

@@ -1,0 +1,72 @@
+"""LeafSystem adapter over handover.control.receiver: the simulated person's hand.
+
+It is part of the simulated world (as the person is), so it senses touch from the
+scene's geometry: the object touching any of its hand's geometries starts the grip.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from handover.control.receiver import ReceiverGrip, is_holding, settle_on_contact
+
+
+class SimulatedReceiverController(LeafSystem):
+    """Ports: in `query_object`; out `desired_state` (to the hand's PD actuators) and
+    `holding` ([1.0] while the object is held against the palm and fingers)."""
+
+    def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01):
+        super().__init__()
+        self._grip = grip
+        self._hand = set(hand_geometries)
+        self._palm = set(palm_geometries)
+        self._object = set(object_geometries)
+        self._body_of = {}  # geometry -> index of the hand body it belongs to (filled by the station)
+        self._digit_of = {}  # geometry -> digit name ("palm" for the palm)
+        n = len(grip.q_receive)
+        self._n = n
+        self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
+        self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * n)
+        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, frozen targets (n, NaN: free)]
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0], np.full(n, np.nan)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("desired_state", 2 * n, self._calc_desired, {self.time_ticket(), self.xd_ticket()})
+        self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
+
+    def set_geometry_bodies(self, body_of: dict, digit_of: dict) -> None:
+        self._body_of = dict(body_of)
+        self._digit_of = dict(digit_of)
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state_vector().CopyToVector()
+        query = self._query.Eval(context)
+        touching_bodies, digits, palm = set(), set(), False
+        for pair in query.ComputePointPairPenetration():
+            a, b = pair.id_A, pair.id_B
+            hand_id = a if a in self._hand and b in self._object else b if b in self._hand and a in self._object else None
+            if hand_id is None:
+                continue
+            touching_bodies.add(self._body_of.get(hand_id, hand_id))
+            digits.add(self._digit_of.get(hand_id, ""))
+            palm |= hand_id in self._palm
+        if touching_bodies and x[0] < 0:
+            x[0] = context.get_time()
+        x[1] = 1.0 if is_holding(len(touching_bodies), palm) else 0.0
+        x[2] = len(touching_bodies)
+        if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
+            q_now = self._hand_state.Eval(context)[: self._n]
+            targets = self._grip.target(context.get_time(), x[0])
+            _, x[3:] = settle_on_contact(targets, q_now, digits, x[3:])
+        discrete_state.get_mutable_vector().SetFromVector(x)
+
+    def _calc_desired(self, context, output: BasicVector):
+        x = context.get_discrete_state_vector().CopyToVector()
+        q = self._grip.target(context.get_time(), x[0] if x[0] >= 0 else None)
+        q = np.where(np.isnan(x[3:]), q, x[3:])
+        output.SetFromVector(np.concatenate([q, np.zeros_like(q)]))
+
+    def _calc_holding(self, context, output: BasicVector):
+        output.SetFromVector([context.get_discrete_state_vector().GetAtIndex(1)])

@@ -1,0 +1,67 @@
+"""The simulated receiver: a Drake model of the open hand that closes on an object."""
+
+import numpy as np
+import pytest
+import torch
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+
+from handover.control.receiver import receiver_joint_positions
+from handover.diagrams.scenario import load_scenario, scenario_path
+from handover.diagrams.station import MakeStation, sim_plant
+from handover.hand import finger_preset, get_hand_model
+from handover.hand.skeleton import JOINT_NAMES
+from handover.modelgen import receiver_hand
+from handover.paths import make_parser, models_dir
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_receiver_model_follows_the_hand_model(side):
+    plant = MultibodyPlant(0.0)
+    instance = make_parser(plant).AddModels(str(receiver_hand.urdf_path(models_dir(), side)))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("palm", instance))
+    plant.Finalize()
+    assert plant.num_actuators() == len(receiver_hand.receiver_joints())
+    context = plant.CreateDefaultContext()
+    for grasp in ("open_palm", "precision", "power"):
+        theta = finger_preset(grasp, side)
+        plant.SetPositions(context, instance, receiver_joint_positions(theta, side))
+        joints = get_hand_model(side).forward(torch.tensor(theta)[None]).joints[0].detach().numpy()
+        for j in range(1, 16):
+            p = plant.GetBodyByName(f"seg_{JOINT_NAMES[j]}", instance).EvalPoseInWorld(context).translation()
+            # Twist about the bones is not modelled: a few millimetres at most.
+            assert np.linalg.norm(p - joints[j]) < 0.004
+
+
+def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
+    scenario = load_scenario(scenario_path("default"))
+    scenario.cameras = []
+    scenario.object.id = "cup"
+    scenario.receiver.enabled = True
+    scenario.receiver.side = "right"
+    scenario.receiver.grasp_type = "open_palm"
+    station = MakeStation(scenario)
+    plant = sim_plant(station)
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
+    station.GetInputPort("gripper.position").FixValue(context, [0.039])
+    station.GetInputPort("gripper.force_limit").FixValue(context, [40.0])
+    hand = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
+    assert hand.frame.palm_normal[2] > 0.5  # an open palm held up
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    cup = plant.GetBodyByName("cup_body")
+    # Upright, its bottom just above the middle of the palm (wrist and knuckles).
+    kp = hand.keypoints_W_m
+    palm_centre = (kp[0] + kp[1] + kp[4] + kp[7] + kp[10]) / 5
+    plant.SetFreeBodyPose(plant_context, cup, RigidTransform(palm_centre + hand.frame.palm_normal * 0.035))
+    holding = station.GetOutputPort("sim.receiver.holding")
+    simulator.AdvanceTo(1.0)
+    assert holding.Eval(context)[0] == 1.0, "the receiver did not close on the cup"
+    p_held = cup.EvalPoseInWorld(plant_context).translation()
+    simulator.AdvanceTo(2.0)
+    assert holding.Eval(context)[0] == 1.0
+    p_end = cup.EvalPoseInWorld(plant_context).translation()
+    assert np.linalg.norm(p_end - p_held) < 0.01  # held still, not sliding out
+    assert p_end[2] > 0.05  # not on the table
