@@ -96,6 +96,75 @@ def _pick_summary(reports) -> dict:
     }
 
 
+def _cmd_grasps(args) -> int:
+    import time
+
+    import numpy as np
+
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import object_pose_on_table
+    from handover.hand import sample_receiving_hand
+    from handover.imagery.prior import prior_imagined_hand
+    from handover.objects import load_object
+    from handover.planning.handover_grasp import select_handover_grasp
+
+    obj = load_object(args.object)  # an unknown id fails here, listing the valid ones
+    scenario = load_scenario(scenario_path("default"))
+    scenario.object.id = args.object
+    mounting = args.mounting or scenario.gripper_mounting
+    scenario.gripper_mounting = mounting
+    scenario.validate()
+    t0 = time.perf_counter()
+    imagined = prior_imagined_hand(obj, args.hand)
+    t_imagine = time.perf_counter() - t0
+    # The real receiving hand: one the simulated receiver would hold out, from the seed.
+    real = sample_receiving_hand(np.random.default_rng(args.seed), side=args.hand, beta=np.zeros(10))
+    forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
+    result = select_handover_grasp(
+        obj, imagined, real.frame, mounting, object_pose_on_table(scenario).GetAsMatrix4(),
+        real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
+    )
+    sel = result.selection
+    out = {
+        "object": obj.id,
+        "hand": args.hand,
+        "mounting": mounting,
+        "imagined_hand": imagined.source,
+        "num_candidates": result.num_candidates,
+        "num_pickable_from_table": result.num_pickable,
+        "feasible": sel.feasible,
+        "reason": sel.reason,
+        "rejected": sel.rejected,
+        "timings_s": {"imagine_s": t_imagine, **result.timings_s},
+    }
+    if sel.feasible:
+        out.update(
+            grasp={"X_OG": sel.grasp.X_OG.tolist(), "width_m": sel.grasp.width_m, "quality": sel.grasp.quality},
+            objective={
+                "cos_approach_hand": sel.terms.cos_approach_hand,
+                "centre_distance_m": sel.terms.centre_distance_m,
+                "objective": sel.terms.objective,
+            },
+            clearance_to_hand_m=sel.terms.clearance_to_hand_m,
+            X_WG_handover=result.placement.X_WG.tolist(),
+            q_handover_rad=sel.q_handover_rad.tolist(),
+            q_pick_rad=sel.q_pick_rad.tolist(),
+        )
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{obj.id}, {args.hand} hand, {mounting} mounting: {result.num_candidates} candidates, "
+              f"{result.num_pickable} also pickable from the table")
+        if sel.feasible:
+            angle = float(np.degrees(np.arccos(np.clip(sel.terms.cos_approach_hand, -1, 1))))
+            print(f"  selected: width {sel.grasp.width_m * 1000:.1f} mm, approach {angle:.0f} deg from the hand's direction, "
+                  f"{sel.terms.centre_distance_m * 100:.1f} cm from the hand centre, clearance {sel.terms.clearance_to_hand_m * 100:.1f} cm")
+        else:
+            print(f"  {sel.reason}")
+        print("  timings: " + ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in out["timings_s"].items()))
+    return 0 if sel.feasible else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="handover", description="Robot-to-human handovers on Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -110,6 +179,14 @@ def main(argv: list[str] | None = None) -> int:
     pick.add_argument("--avoid-usage-region", action="store_true", help="never grasp the human-usage region")
     pick.add_argument("--json", action="store_true", help="print one JSON object")
     pick.set_defaults(func=_cmd_pick)
+
+    grasps = sub.add_parser("grasps", help="candidate 2FG7 grasps, selection against the imagined hand, matching")
+    grasps.add_argument("--object", required=True, help="object id (see models/objects)")
+    grasps.add_argument("--hand", choices=["left", "right"], required=True)
+    grasps.add_argument("--mounting", choices=["inward", "outward"])
+    grasps.add_argument("--seed", type=int, default=0, help="seed of the receiving hand's pose")
+    grasps.add_argument("--json", action="store_true")
+    grasps.set_defaults(func=_cmd_grasps)
 
     args = parser.parse_args(argv)
     try:

@@ -140,3 +140,56 @@ class HandObservation:
     fit_quality: float = 0.0  # 0..1, share of observed points within 1 cm of the fitted hand
     num_points: int = 0
     reason: str = ""
+
+
+@dataclass(frozen=True)
+class ImaginedHand:
+    """The receiving hand as imagined around the object, in the object's frame O."""
+
+    side: Hand
+    pose_O: HandPose  # hand-model parameters expressed in O
+    vertices_O_m: np.ndarray  # (V, 3)
+    keypoints_O_m: np.ndarray  # (21, 3)
+    frame_O: HandFrame  # c1, d1, p1 of the paper's matching
+    source: str = "prior"  # "prior" (receiving-pose prior) or "diffusion"
+
+
+@dataclass(frozen=True)
+class GraspObjectiveTerms:
+    """The paper's selection objective for one grasp: f = cos(v_g, v_h) - w |p_g - p_h| / L.
+
+    ``cos_approach_hand`` is the cosine between the gripper's approach v_g and the hand's
+    direction v_h (wrist to middle fingertip), towards -1 is better; ``centre_distance_m``
+    is |p_g - p_h| between the grasp centre and the hand centre; L the object's size."""
+
+    cos_approach_hand: float
+    centre_distance_m: float
+    objective: float
+    clearance_to_hand_m: float
+
+
+@dataclass(frozen=True)
+class GraspSelection:
+    """The selected grasp for a handover, or why there is none."""
+
+    feasible: bool
+    grasp: GraspCandidate | None = None
+    terms: GraspObjectiveTerms | None = None
+    num_candidates: int = 0
+    reason: str = ""  # when infeasible: what ruled every candidate out (width, clearance, reach)
+    rejected: dict = field(default_factory=dict)
+    q_handover_rad: np.ndarray | None = None  # UR5e joints at the handover pose, when checked
+    q_pick_rad: np.ndarray | None = None  # UR5e joints at the table pick, when checked
+    timings_s: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class HandoverPlacement:
+    """Where the matched handover configuration puts things in the world W.
+
+    ``H`` carries the imagined hand frame onto the real one (4x4); the gripper's TCP pose
+    at the handover is X_WG = H X_OG, the object's pose X_WO = H (O is the imagery frame)."""
+
+    H: np.ndarray
+    X_WG: np.ndarray
+    X_WO: np.ndarray

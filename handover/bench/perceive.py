@@ -126,3 +126,142 @@ def render_views(receiving_hand: ReceivingHand, cameras=None, *, forearm: bool =
             views.append(RgbdView(color_rgba=np.array(color.data, dtype=np.uint8).reshape(c.height, c.width, 4),
                                   depth_m=d, fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy, X_WC=c.X_WC, name=c.name))
     return views
+
+
+def _angle_deg(a, b) -> float:
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def _summary(values) -> dict:
+    v = np.asarray([x for x in values if np.isfinite(x)], float)
+    if len(v) == 0:
+        return {"median": float("nan"), "p90": float("nan"), "max": float("nan"), "mean": float("nan")}
+    return {"median": float(np.median(v)), "p90": float(np.percentile(v, 90)), "max": float(v.max()), "mean": float(v.mean())}
+
+
+def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: float = 0.0015, forearm: bool = True,
+                             config=None, progress=None) -> dict:
+    """Sample ``trials`` receiving hands (seeded), render, perceive, compare with the truth.
+
+    Returns ``{"trials", "seed", "handedness_accuracy", "found_rate", "center_error_m",
+    "direction_error_deg", "palm_normal_error_deg", "time_per_frame_s", "cpu_time_per_frame_s",
+    "targets", "meets_targets", "records"}``; the error entries are {median, p90, max, mean}
+    over the trials where a hand was found. Times are ``perceive_hand`` only (rendering
+    excluded); cpu time is this process's, which a busy machine inflates less than wall time."""
+    from handover.perception.hand_perception import HandPerceptionConfig, perceive_hand
+
+    config = config or HandPerceptionConfig()
+    rng = np.random.default_rng(seed)
+    records = []
+    for k in range(trials):
+        rh = sample_receiving_hand(rng)
+        views = render_views(rh, forearm=forearm, depth_noise_m_at_1m=depth_noise_m_at_1m, rng=rng)
+        t0, c0 = time.perf_counter(), time.process_time()
+        obs = perceive_hand(views, config)
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+        rec = {
+            "trial": k,
+            "side": rh.side.value,
+            "grasp_type": rh.grasp_type.value,
+            "found": bool(obs.found),
+            "side_perceived": obs.side.value if obs.side is not None else None,
+            "side_correct": bool(obs.found and obs.side == rh.side),
+            "center_error_m": float("nan"),
+            "direction_error_deg": float("nan"),
+            "palm_normal_error_deg": float("nan"),
+            "fit_rmse_m": float(obs.fit_rmse_m),
+            "fit_quality": float(obs.fit_quality),
+            "num_points": int(obs.num_points),
+            "time_s": dt,
+            "cpu_time_s": dc,
+            "reason": obs.reason,
+        }
+        if obs.found:
+            rec["center_error_m"] = float(np.linalg.norm(obs.frame.center_m - rh.frame.center_m))
+            rec["direction_error_deg"] = _angle_deg(obs.frame.direction, rh.frame.direction)
+            rec["palm_normal_error_deg"] = _angle_deg(obs.frame.palm_normal, rh.frame.palm_normal)
+        records.append(rec)
+        if progress is not None:
+            progress(k + 1, trials, rec)
+    targets = {"handedness_accuracy": 0.99, "center_error_m_median": 0.01, "direction_error_deg_median": 8.0,
+               "palm_normal_error_deg_median": 12.0, "time_per_frame_s_median": 0.2}
+    out = {
+        "trials": trials,
+        "seed": seed,
+        "depth_noise_m_at_1m": depth_noise_m_at_1m,
+        "handedness_accuracy": float(np.mean([r["side_correct"] for r in records])) if records else float("nan"),
+        "found_rate": float(np.mean([r["found"] for r in records])) if records else float("nan"),
+        "center_error_m": _summary(r["center_error_m"] for r in records),
+        "direction_error_deg": _summary(r["direction_error_deg"] for r in records),
+        "palm_normal_error_deg": _summary(r["palm_normal_error_deg"] for r in records),
+        "time_per_frame_s": _summary(r["time_s"] for r in records),
+        "cpu_time_per_frame_s": _summary(r["cpu_time_s"] for r in records),
+        "targets": targets,
+    }
+    out["meets_targets"] = {
+        "handedness_accuracy": out["handedness_accuracy"] >= targets["handedness_accuracy"],
+        "center_error_m_median": out["center_error_m"]["median"] <= targets["center_error_m_median"],
+        "direction_error_deg_median": out["direction_error_deg"]["median"] <= targets["direction_error_deg_median"],
+        "palm_normal_error_deg_median": out["palm_normal_error_deg"]["median"] <= targets["palm_normal_error_deg_median"],
+        "time_per_frame_s_median": out["time_per_frame_s"]["median"] <= targets["time_per_frame_s_median"],
+    }
+    out["records"] = records
+    return out
+
+
+def _human(result: dict) -> str:
+    c, d, p, t, ct = (result[k] for k in ("center_error_m", "direction_error_deg", "palm_normal_error_deg",
+                                          "time_per_frame_s", "cpu_time_per_frame_s"))
+    ok = result["meets_targets"]
+    mark = lambda k: "ok" if ok[k] else "MISSED"  # noqa: E731
+    lines = [
+        f"hand perception: {result['trials']} rendered receiving hands, seed {result['seed']}, "
+        f"depth noise {result['depth_noise_m_at_1m'] * 1000:.1f} mm at 1 m",
+        f"  found            {result['found_rate']:.1%}",
+        f"  handedness       {result['handedness_accuracy']:.1%}   (target >= 99%)  {mark('handedness_accuracy')}",
+        f"  centre error     median {c['median'] * 100:.2f} cm, p90 {c['p90'] * 100:.2f} cm, max {c['max'] * 100:.2f} cm"
+        f"   (target median <= 1 cm)  {mark('center_error_m_median')}",
+        f"  direction error  median {d['median']:.1f} deg, p90 {d['p90']:.1f}, max {d['max']:.1f}"
+        f"   (target median <= 8 deg)  {mark('direction_error_deg_median')}",
+        f"  palm-normal err  median {p['median']:.1f} deg, p90 {p['p90']:.1f}, max {p['max']:.1f}"
+        f"   (target median <= 12 deg)  {mark('palm_normal_error_deg_median')}",
+        f"  time per frame   median {t['median'] * 1000:.0f} ms wall, {ct['median'] * 1000:.0f} ms cpu, p90 "
+        f"{t['p90'] * 1000:.0f} ms wall   (target median <= 200 ms)  {mark('time_per_frame_s_median')}",
+    ]
+    wrong = [r for r in result["records"] if not r["side_correct"]]
+    for r in wrong[:10]:
+        lines.append(f"  trial {r['trial']}: {r['side']} {r['grasp_type']} perceived as {r['side_perceived']} ({r['reason']})")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``handover perceive --trials N --seed S [--json] [--noise-mm σ] [--no-forearm]``."""
+    ap = argparse.ArgumentParser(prog="handover perceive", description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    ap.add_argument("--noise-mm", type=float, default=1.5, help="depth noise sigma at 1 m (mm), grows with range squared")
+    ap.add_argument("--no-forearm", action="store_true", help="render the hand without the sleeved forearm")
+    args = ap.parse_args(argv)
+    if args.trials < 1:
+        ap.error("--trials must be at least 1")
+
+    def progress(k, n, rec):
+        if not args.json:
+            print(f"\r  {k}/{n}", end="", file=sys.stderr, flush=True)
+
+    result = run_perception_benchmark(args.trials, args.seed, depth_noise_m_at_1m=args.noise_mm / 1000.0,
+                                      forearm=not args.no_forearm, progress=progress)
+    if args.json:
+        print(json.dumps(result, default=float))
+    else:
+        print(file=sys.stderr)
+        print(_human(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

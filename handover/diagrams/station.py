@@ -188,8 +188,10 @@ def sample_receiver_hand(scenario: Scenario):
     from handover.hand import sample_receiving_hand
 
     r = scenario.receiver
+    # The simulated person has the hand model's average shape (beta = 0), the shape its
+    # Drake model is generated with.
     return sample_receiving_hand(
-        np.random.default_rng(r.seed), side=r.side or None, grasp_type=r.grasp_type or None
+        np.random.default_rng(r.seed), side=r.side or None, grasp_type=r.grasp_type or None, beta=np.zeros(10)
     )
 
 

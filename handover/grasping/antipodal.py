@@ -113,11 +113,18 @@ def _in_frames(P: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
     return (out - offset[None]).transpose(1, 0, 2)
 
 
-def _patch_rms(mask: np.ndarray, y: np.ndarray, z: np.ndarray, count: np.ndarray) -> np.ndarray:
-    n = np.maximum(count, 1)
-    m = mask.astype(np.float32)
-    var = lambda v: np.maximum((m * v * v).sum(axis=0) / n - ((m * v).sum(axis=0) / n) ** 2, 0.0)  # noqa: E731
-    return np.sqrt(var(y) + var(z)).astype(float)
+def _patch_rms(mask: np.ndarray, P_O: np.ndarray, closing_axes: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """RMS radius of each masked patch in the pad's plane (perpendicular to the closing
+    axis), from GEMM sums: total spread minus the spread along the axis."""
+    n = np.maximum(count, 1).astype(np.float32)
+    m = mask.T.astype(np.float32)  # (K', M)
+    mean = (m @ P_O) / n[:, None]
+    mean_sq = (m @ np.einsum("mj,mj->m", P_O, P_O)) / n
+    along = P_O @ closing_axes.T  # (M, K')
+    mean_a = np.einsum("km,mk->k", m, along) / n
+    mean_a2 = np.einsum("km,mk->k", m, along * along) / n
+    var = (mean_sq - np.einsum("kj,kj->k", mean, mean)) - (mean_a2 - mean_a**2)
+    return np.sqrt(np.maximum(var, 0.0)).astype(float)
 
 
 def evaluate_grasps(
@@ -177,10 +184,7 @@ def evaluate_grasps(
     x = x - shift[keep][None, :].astype(np.float32)
     half = (width[alive] / 2).astype(np.float32)
     if X_SO is not None:
-        corners = gripper.box_corners_G(gripper.max_width_m)
-        X_SG = X_SO[None] @ X_OG[alive]
-        z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
-        keep = fail(alive, z_S.min(axis=1) < config.support_clearance_m, "gripper hits the table")
+        keep = fail(alive, ~clears_support(X_OG[alive], X_SO, gripper, config.support_clearance_m), "gripper hits the table")
         alive, x, y, ay, z = alive[keep], x[:, keep], y[:, keep], ay[:, keep], z[:, keep]
         between, half = between[:, keep], half[keep]
     # Swept volumes of the approach: the open fingers and the body, from the flange side.
@@ -204,13 +208,11 @@ def evaluate_grasps(
     # A flat pad on an edge or a curved patch presses along its own normal, which the
     # surface supports if it lies inside the cone around the patch's mean normal.
     N32 = cloud.normals_O.astype(np.float32)
-    N_y = N32 @ X_OG[alive, :3, 1].T.astype(np.float32)
-    N_z = N32 @ X_OG[alive, :3, 2].T.astype(np.float32)
+    closing_axes = X_OG[alive, :3, 0].astype(np.float32)
 
     def mean_normal_cos(mask: np.ndarray, sign: float) -> np.ndarray:
-        m = mask.astype(np.float32)
-        nx, ny, nz = ((m * a).sum(axis=0) for a in (N_x, N_y, N_z))
-        return sign * nx / np.maximum(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-9)
+        n_sum = mask.T.astype(np.float32) @ N32  # (K', 3), summed normals in O: one GEMM
+        return sign * np.einsum("kj,kj->k", n_sum, closing_axes) / np.maximum(np.linalg.norm(n_sum, axis=1), 1e-9)
 
     cos_plus = mean_normal_cos(plus, 1.0)
     cos_minus = mean_normal_cos(minus, -1.0)
@@ -221,7 +223,9 @@ def evaluate_grasps(
     contacts[alive, 0] = (plus.T.astype(np.float32) @ P32) / np.maximum(n_plus, 1)[:, None]
     contacts[alive, 1] = (minus.T.astype(np.float32) @ P32) / np.maximum(n_minus, 1)[:, None]
     # How far each patch spreads over its pad: it decides the torque a grip can resist.
-    patch_radius[alive] = np.minimum(_patch_rms(plus, y, z, n_plus), _patch_rms(minus, y, z, n_minus))
+    patch_radius[alive] = np.minimum(
+        _patch_rms(plus, P32, closing_axes, n_plus), _patch_rms(minus, P32, closing_axes, n_minus)
+    )
     few = (n_plus < config.min_contact_points) | (n_minus < config.min_contact_points)
     # A rubber pad carries little load near its free edge: the contact's centre must sit
     # some way in from the fingertip's end (a flat object barely above a table fails).
@@ -241,6 +245,15 @@ def evaluate_grasps(
     )
 
 
+def clears_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
+    """(K,) True where the open gripper at X_OG stays `clearance_m` above the support
+    plane z = 0 of S when the object lies at X_SO."""
+    corners = gripper.box_corners_G(gripper.max_width_m)
+    X_SG = X_SO[None] @ np.asarray(X_OG)
+    z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
+    return z_S.min(axis=1) >= clearance_m
+
+
 def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
     """Backs each downward grasp off along its approach until the gripper clears the
     support: a flat object on a table is held by the lower end of the pads only."""
@@ -254,6 +267,22 @@ def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperG
     back_off = np.where(lift, deficit / np.maximum(approach_down, 0.2), 0.0)
     X_OG[:, :3, 3] -= X_OG[:, :3, 2] * back_off[:, None]
     return X_OG
+
+
+_DEFINITIVE_REASONS = np.array(
+    ["wider than the fingers open", "gripper collides with the object on approach", "gripper hits the table",
+     "approach from below the table"],
+    dtype=object,
+)
+
+
+def _subsample(cloud: ObjectPointCloud, every: int) -> ObjectPointCloud | None:
+    if len(cloud.points_O_m) < 4 * 256:
+        return None
+    sl = slice(None, None, every)
+    return ObjectPointCloud(
+        cloud.object_id, cloud.points_O_m[sl], cloud.normals_O[sl], cloud.labels[sl], cloud.part_names, cloud.usage_mask[sl]
+    )
 
 
 def sample_antipodal_grasps(
@@ -301,8 +330,20 @@ def sample_antipodal_grasps(
     pruned = int((~fits).sum())
     if pruned:  # counted as the candidates they would have made
         reasons["wider than the fingers open"] = pruned * config.num_approach_angles * len(config.approach_offsets_m)
-    for start in range(0, len(X), 2048):
-        ev = evaluate_grasps(X[start : start + 2048], cloud, gripper, config, X_SO)
+    # A coarse pass on a quarter of the points first: what is too wide or collides there
+    # is too wide or collides on the whole cloud, so only the rest is judged in full.
+    coarse = _subsample(cloud, 4)
+    for start in range(0, len(X), 4096):
+        chunk = X[start : start + 4096]
+        if coarse is not None:
+            ev_c = evaluate_grasps(chunk, coarse, gripper, config, X_SO)
+            definitive = np.isin(ev_c.reason, _DEFINITIVE_REASONS)
+            for r in ev_c.reason[definitive]:
+                reasons[r] = reasons.get(r, 0) + 1
+            chunk = chunk[~definitive]
+            if not len(chunk):
+                continue
+        ev = evaluate_grasps(chunk, cloud, gripper, config, X_SO)
         for r in ev.reason[~ev.ok]:
             reasons[r] = reasons.get(r, 0) + 1
         for k in np.flatnonzero(ev.ok):

@@ -36,6 +36,7 @@ from functools import lru_cache
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 
 from handover.hand import limits as hand_limits
 from handover.hand import rotations as rot
@@ -63,9 +64,12 @@ class FitConfig:
     try_axis_swap: bool = True
     icp_iterations: int = 10
     top_k_per_side: int = 2
+    best_per_preset: bool = False  # refine the best rigid start of every (side, preset) instead of top k per side
     iterations: int = 40
+    correspondence_every: int = 2  # nearest neighbours are refreshed every this many iterations
     robust_scale_m: float = 0.01
     robust_scale_coarse_m: float = 0.02
+    dense_surface: bool = True  # model surface = vertices + face centroids (else vertices only)
     tangential_weight: float = 0.3  # share of the tangential offset kept in point→surface
     weight_model_to_obs: float = 0.5
     residual_sigma_deg: tuple[float, float, float] = (10.0, 5.0, 4.0)  # flex, abd, twist
@@ -77,7 +81,7 @@ class FitConfig:
     lr_angles_rad: float = 0.03
     lr_blend: float = 0.15
     lr_beta: float = 0.08
-    num_threads: int = 2
+    num_threads: int = 1  # intra-op threads; small tensors gain little and spin badly on a busy machine
     seed: int = 0
 
 
@@ -106,12 +110,11 @@ class _Static:
 
 
 def vertex_normals_np(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    fn = np.cross(v[..., faces[:, 1], :] - v[..., faces[:, 0], :], v[..., faces[:, 2], :] - v[..., faces[:, 0], :])
+    """Unit area-weighted vertex normals of one mesh (V, 3)."""
+    fn = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
     vn = np.zeros_like(v)
     for k in range(3):
-        np.add.at(vn, (Ellipsis, faces[:, k], slice(None)), fn) if v.ndim == 2 else None
-    if v.ndim != 2:
-        raise ValueError("vertex_normals_np takes (V, 3)")
+        np.add.at(vn, faces[:, k], fn)
     return vn / np.maximum(np.linalg.norm(vn, axis=-1, keepdims=True), 1e-12)
 
 
@@ -237,9 +240,10 @@ def _rigid_stage(obs_sets: list[np.ndarray], cams_sets: list[np.ndarray], st: _S
     def correspond(R, t):
         mv = src_v @ R.transpose(1, 2) + t[:, None]
         mn = src_n @ R.transpose(1, 2)
-        d2 = torch.cdist(obs_b, mv).square()  # (B, N, M)
-        d_om, j_om = d2.min(2)  # obs → model
-        d_mo, i_mo = d2.min(1)  # model → obs
+        dist = torch.cdist(obs_b, mv)  # (B, N, M)
+        d_om, j_om = dist.min(2)  # obs → model
+        d_mo, i_mo = dist.min(1)  # model → obs
+        d_om, d_mo = d_om.square(), d_mo.square()
         to_cam = cams_b[:, None, :, :] - mv[:, :, None, :]  # (B, M, C, 3)
         vis = ((to_cam * mn[:, :, None, :]).sum(-1) > 0).any(-1).to(f32)  # (B, M)
         return mv, d_om, j_om, d_mo, i_mo, vis
@@ -277,17 +281,81 @@ def _euler_xyz(a: torch.Tensor) -> torch.Tensor:
     return torch.stack((r00, r01, r02, r10, r11, r12, r20, r21, r22), -1).reshape(a.shape[:-1] + (3, 3))
 
 
-def _surface_samples(v: torch.Tensor, faces: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Vertices and face centroids (B, V+F, 3), with (detached) unit normals."""
-    tri = v[:, faces]  # (B, F, 3, 3)
-    cen = tri.mean(2)
+def _mm3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) @ (..., 3, 3) elementwise (much faster than bmm on tiny matrices)."""
+    return (a.unsqueeze(-1) * b.unsqueeze(-3)).sum(-2)
+
+
+def _mv3(a: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    return (a * v.unsqueeze(-2)).sum(-1)
+
+
+def _chain_levels(parents: tuple[int, ...]):
+    """Joint ids by tree depth, if every level's parents are the previous level in order
+    (true for MANO's tree: five parallel chains); else None."""
+    depth = [0] * len(parents)
+    for j, p in enumerate(parents):
+        if p >= 0:
+            depth[j] = depth[p] + 1
+    levels = [[j for j in range(len(parents)) if depth[j] == d] for d in range(max(depth) + 1)]
+    if levels[0] != [0]:
+        return None
+    for k in range(2, len(levels)):
+        if [parents[j] for j in levels[k]] != levels[k - 1]:
+            return None
+    return levels
+
+
+def hand_forward(model, rmats: torch.Tensor, translation: torch.Tensor, beta: torch.Tensor):
+    """The hand layer's LBS (vertices (B, V, 3), keypoints (B, 21, 3)) from local rotation
+    matrices (B, 16, 3, 3), written with elementwise products: on a CPU it is several times
+    faster than ``HandModel.forward`` for the small batches of the fit. Falls back to
+    ``HandModel.forward`` for models with pose correctives or an unusual tree; a test
+    checks both agree."""
+    levels = _chain_levels(model.parents)
+    if getattr(model, "posedirs_flat", None) is not None or levels is None:
+        theta6 = torch.cat((rmats[..., :, 0], rmats[..., :, 1]), -1)
+        out = model(theta6, translation, beta, rotation="6d")
+        return out.vertices, out.keypoints
+    b = rmats.shape[0]
+    nv, nj = model.v_template.shape[0], model.j_template.shape[0]
+    v_shaped = model.v_template + (beta @ model.shapedirs_flat).view(b, nv, 3)
+    j_rest = model.j_template + (beta @ model.j_shapedirs_flat).view(b, nj, 3)
+    par = list(model.parents[1:])
+    rel = j_rest - torch.cat((torch.zeros_like(j_rest[:, :1]), j_rest[:, par]), 1)
+    root = levels[0][0]
+    gr = [rmats[:, root : root + 1]]
+    gt = [j_rest[:, root : root + 1]]
+    for ids in levels[1:]:
+        pr, pt = gr[-1], gt[-1]
+        gr.append(_mm3(pr, rmats[:, ids]))
+        gt.append(_mv3(pr, rel[:, ids]) + pt)
+    order = [j for lev in levels for j in lev]
+    inv = torch.as_tensor(np.argsort(order))
+    glob_r = torch.cat(gr, 1)[:, inv]
+    glob_t = torch.cat(gt, 1)[:, inv]
+    a_t = glob_t - _mv3(glob_r, j_rest)
+    a = torch.cat((glob_r, a_t[..., None]), -1).reshape(b, nj, 12)
+    per_v = (model.lbs_weights @ a).view(b, nv, 3, 4)
+    verts = (per_v[..., :3] * v_shaped[:, :, None, :]).sum(-1) + per_v[..., 3] + translation[:, None]
+    joints = glob_t + translation[:, None]
+    return verts, torch.cat((joints, verts[:, model.fingertip_ids]), 1)
+
+
+def _surface_samples(v: torch.Tensor, faces: torch.Tensor, dense: bool) -> tuple[torch.Tensor, torch.Tensor]:
+    """Vertices (and with ``dense`` the face centroids), (B, S, 3), with detached unit normals."""
     with torch.no_grad():
+        vd = v.detach()
+        tri = vd[:, faces]  # (B, F, 3, 3)
         fn = torch.linalg.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0], dim=-1)
-        vn = torch.zeros_like(v)
+        vn = torch.zeros_like(vd)
         for k in range(3):
             vn.index_add_(1, faces[:, k], fn)
-        n = torch.cat((vn, fn), 1)
+        n = torch.cat((vn, fn), 1) if dense else vn
         n = n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    if not dense:
+        return v, n
+    cen = (v[:, faces[:, 0]] + v[:, faces[:, 1]] + v[:, faces[:, 2]]) / 3.0
     return torch.cat((v, cen), 1), n
 
 
@@ -321,39 +389,53 @@ def _refine(obs_sets, cams_sets, side_idx, preset_idx, R0, t0, st: _Static, cfg:
     scale = cfg.robust_scale_m
     tw = cfg.tangential_weight
 
+    corr = [None]
+    it_box = [0]
+    obs_np = obs.numpy()
+    tree_of = {}
+    trees = []
+    for k, sidx in enumerate(side_idx):  # one tree per side's point set
+        if int(sidx) not in tree_of:
+            tree_of[int(sidx)] = cKDTree(obs_np[k])
+        trees.append(tree_of[int(sidx)])
+
     def evaluate(with_priors: bool):
         w = torch.softmax(logits, -1)
         ang = torch.einsum("bk,kjd->bjd", w, st.presets)[:, 1:] + res  # (B, 15, 3)
-        r_loc = axes @ _euler_xyz(ang) @ axes_t
+        r_loc = _mm3(_mm3(axes, _euler_xyz(ang)), axes_t)
         r_root = rot.rotation_6d_to_matrix(r6)[:, None]
         rm = torch.cat((r_root, r_loc), 1)
-        theta6 = torch.cat((rm[..., :, 0], rm[..., :, 1]), -1)
         beta = torch.zeros(B, sk.NUM_BETAS)
         beta = torch.cat((beta_free, beta[:, n_beta:]), 1)
-        out = model(theta6, t, beta, rotation="6d")
-        samples, normals = _surface_samples(out.vertices, st.faces)
+        verts, _ = hand_forward(model, rm, t, beta)
+        samples, normals = _surface_samples(verts, st.faces, cfg.dense_surface)
         with torch.no_grad():
-            d2 = torch.cdist(obs, samples).square()
-            j_om = d2.argmin(2)  # (B, N)
-            i_mo = d2.argmin(1)  # (B, S)
-            to_cam = cams[:, None] - samples.detach()[:, :, None]
-            vis = ((to_cam * normals[:, :, None]).sum(-1) > 0).any(-1).to(f32)
+            if corr[0] is None or it_box[0] % cfg.correspondence_every == 0:
+                j_om = torch.cdist(obs, samples).min(2).indices  # (B, N) observed → model surface
+                vd = verts.detach().numpy()
+                i_mo = torch.as_tensor(np.stack([trees[k].query(vd[k])[1] for k in range(B)]))  # (B, V) model → observed
+                corr[0] = (j_om, i_mo)
+            j_om, i_mo = corr[0]
+            nv = verts.shape[1]
+            to_cam = cams[:, None] - verts.detach()[:, :, None]
+            vis = ((to_cam * normals[:, :nv, None]).sum(-1) > 0).any(-1).to(f32)
         s_om = torch.gather(samples, 1, j_om[..., None].expand(-1, -1, 3))
         n_om = torch.gather(normals, 1, j_om[..., None].expand(-1, -1, 3))
         r = obs - s_om
         rn = (r * n_om).sum(-1)
         d2_om = rn.square() + tw * (r.square().sum(-1) - rn.square())
         o_mo = torch.gather(obs, 1, i_mo[..., None].expand(-1, -1, 3))
-        d2_mo = (samples - o_mo).square().sum(-1)
+        d2_mo = (verts - o_mo).square().sum(-1)
         data = _cauchy(d2_om, scale).mean(1) + cfg.weight_model_to_obs * (_cauchy(d2_mo, scale) * vis).sum(1) / vis.sum(1).clamp_min(1)
         if not with_priors:
-            return data, out, w, ang, beta
+            return data, w, ang, beta
         lo, hi = st.limits[..., 0], st.limits[..., 1]
         lim = (torch.relu(lo - ang) + torch.relu(ang - hi)).square().sum((1, 2))
         prior = ((res / sigma).square().sum((1, 2)) + (beta_free / cfg.beta_sigma).square().sum(1)) / n_obs
         return data + scale**2 * prior + cfg.limit_weight * lim * scale**2, data
 
     for it in range(cfg.iterations):
+        it_box[0] = it
         frac = it / max(cfg.iterations - 1, 1)
         for g, lr in zip(opt.param_groups, base_lrs):
             g["lr"] = lr * (1.0 - 0.7 * frac)
@@ -362,8 +444,9 @@ def _refine(obs_sets, cams_sets, side_idx, preset_idx, R0, t0, st: _Static, cfg:
         total.sum().backward()
         opt.step()
     with torch.no_grad():
-        data, out, w, ang, beta = evaluate(False)
-    return data.numpy(), out, w.numpy(), ang, r6.detach(), t.detach(), beta.detach()
+        corr[0] = None
+        data, w, ang, beta = evaluate(False)
+    return data.numpy(), w.numpy(), ang, r6.detach(), t.detach(), beta.detach()
 
 
 def fit_hand(points_W_m: np.ndarray, camera_positions_W_m: np.ndarray, config: FitConfig = FitConfig()) -> FitResult:
@@ -397,10 +480,15 @@ def _fit(pts: np.ndarray, cams: np.ndarray, cfg: FitConfig) -> FitResult:
     s_idx, g_idx, R, t, cost = _rigid_stage(coarse_sets, cam_sets, st, cfg)
     keep = []
     for s in range(2):
-        ids = np.nonzero(s_idx == s)[0]
-        keep.extend(ids[np.argsort(cost[ids])[: cfg.top_k_per_side]].tolist())
+        if cfg.best_per_preset:
+            for g in range(len(PRESETS)):
+                ids = np.nonzero((s_idx == s) & (g_idx == g))[0]
+                keep.append(int(ids[np.argmin(cost[ids])]))
+        else:
+            ids = np.nonzero(s_idx == s)[0]
+            keep.extend(ids[np.argsort(cost[ids])[: cfg.top_k_per_side]].tolist())
     keep = np.array(keep)
-    data, out, w, ang, r6, t_fit, beta = _refine(fine_sets, cam_sets, s_idx[keep], g_idx[keep], R[keep], t[keep], st, cfg)
+    data, w, ang, r6, t_fit, beta = _refine(fine_sets, cam_sets, s_idx[keep], g_idx[keep], R[keep], t[keep], st, cfg)
     best_by_side = {}
     for s in range(2):
         ids = np.nonzero(s_idx[keep] == s)[0]
@@ -415,15 +503,12 @@ def _fit(pts: np.ndarray, cams: np.ndarray, cfg: FitConfig) -> FitResult:
         r_loc = (st.axes[1:].double() @ _euler_xyz(ang[b : b + 1].double()) @ st.axes[1:].double().transpose(-1, -2))
         theta = rot.matrix_to_axis_angle(torch.cat((r_root[:, None], r_loc), 1))[0].numpy()
     trans = t_fit[b].double().numpy()
-    v = out.vertices[b].double().numpy()
-    kp = out.keypoints[b].double().numpy()
     if side == Hand.LEFT:
         theta = theta * sk.AXIS_ANGLE_MIRROR
         trans = trans @ _M
-        v = v @ _M
-        kp = kp @ _M
     theta = hand_limits.clamp_pose(theta, side)  # the penalty keeps it inside; make it exact
     pose = HandPose(side=side, theta_rad=theta, translation_m=trans, beta=beta[b].double().numpy())
+    v, kp = get_hand_model(side).pose_hand(pose)
     return FitResult(
         side=side,
         pose=pose,

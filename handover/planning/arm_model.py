@@ -11,16 +11,22 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box, ProximityProperties
+from pydrake.geometry import Box, Capsule, ProximityProperties, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.planning import RobotDiagramBuilder
-from pydrake.solvers import Solve
+from pydrake.solvers import SnoptSolver, Solve
 
 from handover.modelgen import gripper_2fg7
 from handover.modelgen.ur5e import JOINT_LIMITS_RAD
 from handover.paths import make_parser, models_dir
 from handover.types import FingerMounting
+
+
+# The shoulder joint's centre and the farthest a TCP can be from it: the UR5e's 850 mm
+# reach plus the 2FG7's flange-to-TCP offset, with a little margin.
+SHOULDER_W_M = np.array([0.0, 0.0, 0.1625])
+MAX_TCP_REACH_M = 0.85 + gripper_2fg7.TCP_OFFSET_M + 0.02
 
 
 @dataclass(frozen=True)
@@ -40,9 +46,13 @@ class ArmModel:
         table_size_m=(1.4, 1.2, 0.05),
         table_center_xy_m=(0.35, 0.0),
         obstacles: tuple[tuple[str, np.ndarray], ...] = (),
+        sphere_obstacles_W: np.ndarray | None = None,
+        capsule_obstacles_W: tuple[tuple[np.ndarray, np.ndarray, float], ...] = (),
     ):
         """`obstacles`: (SDF or URDF path, X_W_model) pairs welded into the world, e.g. the
-        object still lying on the table, which the arm must not sweep through."""
+        object still lying on the table, which the arm must not sweep through.
+        `sphere_obstacles_W` (N, 4): centres and radii, e.g. the receiving hand's surface;
+        `capsule_obstacles_W`: (end A, end B, radius), e.g. the receiver's forearm."""
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = make_parser(plant)
@@ -53,6 +63,17 @@ class ArmModel:
         sx, sy, sz = table_size_m
         X_WT = RigidTransform([table_center_xy_m[0], table_center_xy_m[1], -sz / 2])
         plant.RegisterCollisionGeometry(plant.world_body(), X_WT, Box(sx, sy, sz), "table", ProximityProperties())
+        world = plant.world_body()
+        for k, (x, y, z, r) in enumerate(np.zeros((0, 4)) if sphere_obstacles_W is None else sphere_obstacles_W):
+            plant.RegisterCollisionGeometry(world, RigidTransform([x, y, z]), Sphere(r), f"sphere_obstacle_{k}", ProximityProperties())
+        for k, (a, b, r) in enumerate(capsule_obstacles_W):
+            a, b = np.asarray(a, float), np.asarray(b, float)
+            axis = (b - a) / np.linalg.norm(b - a)
+            helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            x_axis = np.cross(helper, axis)
+            x_axis /= np.linalg.norm(x_axis)
+            X = RigidTransform(RotationMatrix(np.column_stack([x_axis, np.cross(axis, x_axis), axis])), (a + b) / 2)
+            plant.RegisterCollisionGeometry(world, X, Capsule(r, float(np.linalg.norm(b - a))), f"capsule_obstacle_{k}", ProximityProperties())
         for k, (path, X_WM) in enumerate(obstacles):
             instance = parser.AddModels(str(path))[0]
             plant.RenameModelInstance(instance, f"obstacle_{k}")
@@ -116,6 +137,11 @@ class ArmModel:
         prog.AddBoundingBoxConstraint(self._finger_open, self._finger_open, q[6:])
         seed = self._full_q(q_seed)
         prog.AddQuadraticErrorCost(np.diag([1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0, 0]), seed, q)
+        # A pose out of reach is refused at once, and an infeasible solve gives up early:
+        # a good seed converges in a few dozen major iterations.
+        if np.linalg.norm(X.translation() - SHOULDER_W_M) > MAX_TCP_REACH_M:
+            return IkResult(None, False, reason="out of the UR5e's reach")
+        prog.SetSolverOption(SnoptSolver().solver_id(), "Major iterations limit", 150)
         result = Solve(prog, seed)
         if not result.is_success():
             return IkResult(None, False, reason=f"inverse kinematics found no solution ({result.get_solver_id().name()})")

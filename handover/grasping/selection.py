@@ -1,0 +1,149 @@
+"""Grasp selection against the imagined hand (the paper's section III.B).
+
+Objective, per candidate grasp:  f = cos(v_g, v_h) - w |p_g - p_h| / L,  minimised.
+v_g is the gripper's approach (its z axis), v_h the hand's direction (wrist to middle
+fingertip), p_g the grasp centre (TCP), p_h the hand's centre, L the object's largest
+extent (so both terms are unitless and comparable; w = 1 by default).
+
+The paper prints |cos| in the first term, which would favour a gripper at 90 degrees to
+the hand; its text asks for the two vectors to be "close to 180 degrees", i.e. the cosine
+towards -1. We implement the text (no absolute value).
+
+Hard constraints: no gripper-hand contact and at least `min_clearance_m` (2 cm) between
+the gripper (body and both fingertips at the grasp width) and every imagined hand vertex;
+then whatever the caller checks in `feasible` (collision-free IK at the handover pose, a
+reachable pick from the table), tried in objective order.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from handover.grasping.antipodal import GripperGeometry
+from handover.types import GraspCandidate, GraspObjectiveTerms, GraspSelection, ImaginedHand
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    min_clearance_m: float = 0.02
+    distance_weight: float = 1.0
+    max_feasibility_checks: int = 30
+
+
+def _box_signed_distance(p: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Signed distance of points p (..., 3) to an axis-aligned box (negative inside)."""
+    q = np.abs(p - center) - half
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    inside = np.minimum(np.max(q, axis=-1), 0.0)
+    return outside + inside
+
+
+def gripper_boxes_G(gripper: GripperGeometry, width_m: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centre, half-extents) of the 2FG7's body and fingertips in the TCP frame G."""
+    hz = gripper.pad_half_z_m
+    body_len = gripper.tcp_offset_m - hz
+    boxes = [(np.array([0.0, 0.0, -hz - body_len / 2]), np.array([gripper.body_half_x_m, gripper.body_half_y_m, body_len / 2]))]
+    t = gripper.finger_thickness_m
+    for sign in (1.0, -1.0):
+        boxes.append((np.array([sign * (width_m / 2 + t / 2), 0.0, 0.0]), np.array([t / 2, gripper.pad_half_y_m, hz])))
+    return boxes
+
+
+def gripper_hand_clearance(candidates: list[GraspCandidate], hand_vertices_O: np.ndarray, gripper: GripperGeometry) -> np.ndarray:
+    """Smallest distance (m, negative = overlap) from any hand vertex to the gripper."""
+    if not candidates:
+        return np.zeros(0)
+    X = np.stack([g.X_OG for g in candidates])
+    R, c = X[:, :3, :3], X[:, :3, 3]
+    V = np.asarray(hand_vertices_O, float)
+    V_G = np.einsum("kji,kvj->kvi", R, V[None] - c[:, None])  # (K, V, 3)
+    clearance = np.full(len(candidates), np.inf)
+    widths = np.array([g.width_m for g in candidates])
+    for k_box in range(3):
+        centres = np.stack([gripper_boxes_G(gripper, w)[k_box][0] for w in widths])
+        halves = np.stack([gripper_boxes_G(gripper, w)[k_box][1] for w in widths])
+        d = _box_signed_distance(V_G, centres[:, None, :], halves[:, None, :]).min(axis=1)
+        clearance = np.minimum(clearance, d)
+    return clearance
+
+
+def objective_terms(
+    candidates: list[GraspCandidate], hand: ImaginedHand, object_size_m: float, config: SelectionConfig, clearance: np.ndarray
+) -> list[GraspObjectiveTerms]:
+    v_h = np.asarray(hand.frame_O.direction, float)
+    v_h = v_h / np.linalg.norm(v_h)
+    p_h = np.asarray(hand.frame_O.center_m, float)
+    terms = []
+    for g, clear in zip(candidates, clearance):
+        v_g = g.X_OG[:3, 2]
+        cos = float(v_g @ v_h / np.linalg.norm(v_g))
+        dist = float(np.linalg.norm(g.X_OG[:3, 3] - p_h))
+        f = cos - config.distance_weight * dist / object_size_m
+        terms.append(GraspObjectiveTerms(cos_approach_hand=cos, centre_distance_m=dist, objective=f, clearance_to_hand_m=float(clear)))
+    return terms
+
+
+FeasibilityCheck = Callable[[GraspCandidate], tuple[bool, str, dict]]
+
+
+def select_grasp(
+    candidates: list[GraspCandidate],
+    hand: ImaginedHand,
+    gripper: GripperGeometry,
+    object_size_m: float,
+    config: SelectionConfig = SelectionConfig(),
+    feasible: FeasibilityCheck | None = None,
+    rejected_before: dict | None = None,
+) -> GraspSelection:
+    """The best grasp by the objective that keeps clear of the hand and passes `feasible`.
+
+    `feasible(grasp) -> (ok, reason, extras)` runs the expensive checks (IK at the
+    handover, the pick from the table) in objective order; extras may carry
+    `q_handover_rad` and `q_pick_rad`.
+    """
+    t0 = time.perf_counter()
+    rejected = dict(rejected_before or {})
+    if not candidates:
+        why = ", ".join(f"{r} ({n})" for r, n in sorted(rejected.items(), key=lambda kv: -kv[1])[:3]) or "no candidates"
+        return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected)
+    clearance = gripper_hand_clearance(candidates, hand.vertices_O_m, gripper)
+    terms = objective_terms(candidates, hand, object_size_m, config, clearance)
+    order = np.argsort([t.objective for t in terms])
+    clear = [i for i in order if terms[i].clearance_to_hand_m >= config.min_clearance_m]
+    n_close = len(candidates) - len(clear)
+    if n_close:
+        rejected[f"closer than {config.min_clearance_m * 100:.0f} cm to the hand"] = n_close
+    t_objective = time.perf_counter() - t0
+    if not clear:
+        best = max(t.clearance_to_hand_m for t in terms)
+        return GraspSelection(
+            False, num_candidates=len(candidates), rejected=rejected,
+            reason=f"no feasible grasp: none clears the hand by {config.min_clearance_m * 100:.0f} cm "
+            f"(best clearance {best * 100:.1f} cm)",
+            timings_s={"objective_s": t_objective},
+        )
+    if feasible is None:
+        i = clear[0]
+        return GraspSelection(True, candidates[i], terms[i], len(candidates), rejected=rejected, timings_s={"objective_s": t_objective})
+    t1 = time.perf_counter()
+    reasons: dict[str, int] = {}
+    for i in clear[: config.max_feasibility_checks]:
+        ok, why, extras = feasible(candidates[i])
+        if ok:
+            return GraspSelection(
+                True, candidates[i], terms[i], len(candidates), rejected=rejected,
+                q_handover_rad=extras.get("q_handover_rad"), q_pick_rad=extras.get("q_pick_rad"),
+                timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
+            )
+        reasons[why] = reasons.get(why, 0) + 1
+    rejected.update(reasons)
+    why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
+    return GraspSelection(
+        False, num_candidates=len(candidates), rejected=rejected,
+        reason=f"no feasible grasp: the {min(len(clear), config.max_feasibility_checks)} best grasps clear of the hand fail (reach): {why}",
+        timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
+    )

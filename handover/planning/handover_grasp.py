@@ -1,0 +1,99 @@
+"""From an object and an imagined hand to the selected handover grasp, placed in the world.
+
+candidates (antipodal, off the usage region) -> pickable from the table (geometry) ->
+objective and hand clearance (selection) -> matching onto the real hand -> collision-free
+IK at the handover pose and at the pick from the table, best grasp first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support, sample_antipodal_grasps
+from handover.grasping.matching import place_handover
+from handover.grasping.selection import SelectionConfig, select_grasp
+from handover.planning.arm_model import ArmModel
+from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
+
+
+@dataclass(frozen=True)
+class HandoverGraspResult:
+    selection: GraspSelection
+    placement: HandoverPlacement | None
+    num_candidates: int
+    num_pickable: int
+    timings_s: dict = field(default_factory=dict)
+
+
+def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 120) -> np.ndarray:
+    """A sparse set of spheres over the receiving hand's surface, for collision checks."""
+    idx = np.linspace(0, len(vertices_W) - 1, min(count, len(vertices_W))).astype(int)
+    return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
+
+
+def select_handover_grasp(
+    object_model,
+    imagined: ImaginedHand,
+    real_hand: HandFrame,
+    mounting: FingerMounting | str,
+    X_WO_table: np.ndarray,
+    *,
+    real_hand_vertices_W: np.ndarray | None = None,
+    forearm_W: tuple[np.ndarray, np.ndarray] | None = None,
+    q_seed: np.ndarray | None = None,
+    check_reach: bool = True,
+    num_points: int = 1024,
+    seed: int = 0,
+    selection: SelectionConfig = SelectionConfig(),
+) -> HandoverGraspResult:
+    t0 = time.perf_counter()
+    gripper = GripperGeometry.for_mounting(mounting)
+    cloud = object_model.sample_point_cloud(num_points, seed)
+    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=150, num_approach_angles=8, seed=seed)
+    candidates, rejected = sample_antipodal_grasps(cloud, gripper, config)
+    t_candidates = time.perf_counter() - t0
+    # The same grasp picks the object from the table and hands it over (no regrasp).
+    if candidates:
+        X = np.stack([g.X_OG for g in candidates])
+        up = (X_WO_table[None] @ X)[:, 2, 2]
+        pickable = clears_support(X, X_WO_table, gripper, config.support_clearance_m) & (up <= 0.3)
+        n_unpickable = int((~pickable).sum())
+        if n_unpickable:
+            rejected["cannot be picked from the table"] = n_unpickable
+        pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
+    else:
+        pickable_candidates = []
+    feasible = None
+    if check_reach:
+        arm = ArmModel(
+            mounting,
+            sphere_obstacles_W=None if real_hand_vertices_W is None else hand_obstacle_spheres(real_hand_vertices_W),
+            capsule_obstacles_W=() if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),),
+        )
+        q_seed = np.asarray(q_seed if q_seed is not None else [0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
+
+        def feasible(g: GraspCandidate):
+            placement = place_handover(imagined.frame_O, real_hand, g.X_OG)
+            handover = arm.solve_ik(placement.X_WG, q_seed, min_distance_m=0.005)
+            if not handover.success:
+                return False, "no collision-free IK at the handover pose", {}
+            pick = arm.solve_ik(X_WO_table @ g.X_OG, q_seed, min_distance_m=0.002)
+            if not pick.success:
+                return False, "pick from the table unreachable", {}
+            return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
+
+    t1 = time.perf_counter()
+    size = float(np.max(object_model.extents_m))
+    result = select_grasp(pickable_candidates, imagined, gripper, size, selection, feasible, rejected)
+    t_select = time.perf_counter() - t1
+    placement = place_handover(imagined.frame_O, real_hand, result.grasp.X_OG) if result.feasible else None
+    return HandoverGraspResult(
+        selection=result,
+        placement=placement,
+        num_candidates=len(candidates),
+        num_pickable=len(pickable_candidates),
+        timings_s={"candidates_s": t_candidates, "selection_s": t_select, **result.timings_s, "total_s": time.perf_counter() - t0},
+    )

@@ -1,0 +1,114 @@
+"""LeafSystems for grasp selection and hand matching: thin adapters over
+handover.planning.handover_grasp and handover.grasping.matching."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from handover.grasping.matching import place_handover
+from handover.objects import load_object
+from handover.planning.handover_grasp import select_handover_grasp
+from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
+
+
+class GraspSelectionSystem(LeafSystem):
+    """Selects the handover grasp when a new request arrives.
+
+    Inputs: `request` (1: a sequence number; selection reruns only when it changes),
+    `object_id` (str), `imagined_hand` (ImaginedHand, object frame), `real_hand`
+    (HandObservation, world), `object_pose_on_table` (RigidTransform X_WO).
+    Output: `grasp_selection` (GraspSelection), from state."""
+
+    def __init__(self, mounting: FingerMounting | str, *, check_reach: bool = True, period_s: float = 0.05, seed: int = 0):
+        super().__init__()
+        self._mounting = FingerMounting(mounting)
+        self._check_reach = check_reach
+        self._seed = seed
+        self._request = self.DeclareVectorInputPort("request", 1)
+        self._object_id = self.DeclareAbstractInputPort("object_id", AbstractValue.Make(""))
+        self._imagined = self.DeclareAbstractInputPort("imagined_hand", AbstractValue.Make(_placeholder_hand()))
+        self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
+        self._X_WO = self.DeclareAbstractInputPort("object_pose_on_table", AbstractValue.Make(RigidTransform()))
+        self._result = self.DeclareAbstractState(AbstractValue.Make(GraspSelection(False, reason="no request yet")))
+        self._seen = self.DeclareDiscreteState([-1.0])
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+        self.DeclareStateOutputPort("grasp_selection", self._result)
+
+    def _update(self, context, state):
+        seq = self._request.Eval(context)[0]
+        if seq == context.get_discrete_state(self._seen).GetAtIndex(0):
+            return
+        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+        real: HandObservation = self._real.Eval(context)
+        if not real.found or real.frame is None:
+            result = GraspSelection(False, reason=f"no feasible grasp: no receiving hand seen ({real.reason or 'no observation'})")
+        else:
+            obj = load_object(self._object_id.Eval(context))
+            imagined: ImaginedHand = self._imagined.Eval(context)
+            forearm = None
+            if real.keypoints_W_m is not None:
+                wrist = real.keypoints_W_m[0]
+                forearm = (wrist - real.frame.direction * 0.04, wrist - real.frame.direction * 0.28)
+            result = select_handover_grasp(
+                obj, imagined, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
+                real_hand_vertices_W=_observed_hand_surface(real), forearm_W=forearm,
+                check_reach=self._check_reach, seed=self._seed,
+            ).selection
+        state.get_mutable_abstract_state(self._result).set_value(result)
+
+
+class HandMatchingSystem(LeafSystem):
+    """Matching: inputs `imagined_hand` (ImaginedHand), `real_hand` (HandObservation) and
+    `grasp_selection` (GraspSelection); outputs `X_WG` (the gripper's TCP at the handover)
+    and `X_WO` (the object there), as RigidTransforms, and `H` (4x4 flattened, 16).
+    Closed-form and cheap, so it is computed in the output."""
+
+    def __init__(self):
+        super().__init__()
+        self._imagined = self.DeclareAbstractInputPort("imagined_hand", AbstractValue.Make(_placeholder_hand()))
+        self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
+        self._grasp = self.DeclareAbstractInputPort("grasp_selection", AbstractValue.Make(GraspSelection(False)))
+        self.DeclareAbstractOutputPort("X_WG", lambda: AbstractValue.Make(RigidTransform()), self._calc_X_WG)
+        self.DeclareAbstractOutputPort("X_WO", lambda: AbstractValue.Make(RigidTransform()), self._calc_X_WO)
+        self.DeclareVectorOutputPort("H", 16, self._calc_H)
+
+    def _placement(self, context):
+        selection: GraspSelection = self._grasp.Eval(context)
+        real: HandObservation = self._real.Eval(context)
+        if not selection.feasible or not real.found:
+            return None
+        return place_handover(self._imagined.Eval(context).frame_O, real.frame, selection.grasp.X_OG)
+
+    def _calc_X_WG(self, context, output):
+        p = self._placement(context)
+        output.set_value(RigidTransform(p.X_WG) if p is not None else RigidTransform())
+
+    def _calc_X_WO(self, context, output):
+        p = self._placement(context)
+        output.set_value(RigidTransform(p.X_WO) if p is not None else RigidTransform())
+
+    def _calc_H(self, context, output):
+        p = self._placement(context)
+        output.SetFromVector((p.H if p is not None else np.full((4, 4), np.nan)).ravel())
+
+
+def _observed_hand_surface(real: HandObservation):
+    """The perceived hand's surface (from its fitted pose) as obstacle points."""
+    if real.pose is None:
+        return None
+    from handover.hand import get_hand_model
+
+    vertices, _ = get_hand_model(real.pose.side).pose_hand(real.pose)
+    return vertices
+
+
+def _placeholder_hand() -> ImaginedHand:
+    from handover.types import Hand, HandFrame, HandPose
+
+    frame = HandFrame(np.zeros(3), np.array([1.0, 0, 0]), np.array([0, 0, 1.0]), np.eye(3))
+    pose = HandPose(Hand.RIGHT, np.zeros((16, 3)), np.zeros(3))
+    return ImaginedHand(Hand.RIGHT, pose, np.zeros((0, 3)), np.zeros((21, 3)), frame, source="none")

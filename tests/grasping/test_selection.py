@@ -1,0 +1,83 @@
+"""Grasp selection against the imagined hand: the paper's objective, the hard constraints,
+and "no feasible grasp" with its reason."""
+
+import numpy as np
+import pytest
+
+from handover.grasping.antipodal import GripperGeometry
+from handover.grasping.selection import SelectionConfig, gripper_hand_clearance, select_grasp
+from handover.hand import sample_receiving_hand
+from handover.imagery.prior import prior_imagined_hand
+from handover.objects import load_object
+from handover.planning.handover_grasp import select_handover_grasp
+from handover.types import GraspCandidate
+
+X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def _grasp_with_approach(approach, centre):
+    z = np.asarray(approach, float) / np.linalg.norm(approach)
+    x = np.cross(z, [0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0, 0])
+    x /= np.linalg.norm(x)
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    X[:3, 3] = centre
+    return GraspCandidate(X_OG=X, width_m=0.02, quality=1.0)
+
+
+def test_objective_prefers_the_approach_opposite_the_hand_not_perpendicular():
+    obj = load_object("knife")
+    hand = prior_imagined_hand(obj, "right")
+    v_h = hand.frame_O.direction
+    far = hand.frame_O.center_m + np.array([0.5, 0.5, 0.5])  # far from the hand: clearance is no issue
+    opposite = _grasp_with_approach(-v_h, far)
+    perpendicular = _grasp_with_approach(np.cross(v_h, [0.0, 0.0, 1.0]), far)
+    result = select_grasp([perpendicular, opposite], hand, GripperGeometry.for_mounting("inward"), 0.2)
+    assert result.feasible
+    assert result.terms.cos_approach_hand == pytest.approx(-1.0, abs=1e-9)
+    assert result.grasp is opposite
+
+
+def test_hand_clearance_is_measured_to_every_hand_vertex():
+    obj = load_object("knife")
+    hand = prior_imagined_hand(obj, "right")
+    on_hand = _grasp_with_approach([0, 0, -1.0], hand.frame_O.center_m)
+    clearance = gripper_hand_clearance([on_hand], hand.vertices_O_m, GripperGeometry.for_mounting("inward"))
+    assert clearance[0] < 0.0  # the gripper sits in the hand
+    result = select_grasp([on_hand], hand, GripperGeometry.for_mounting("inward"), 0.2)
+    assert not result.feasible and "clears the hand" in result.reason
+
+
+@pytest.mark.parametrize("object_id", ["knife", "hammer", "bowl", "toothbrush"])
+def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id):
+    obj = load_object(object_id)
+    for side in ("left", "right"):
+        imagined = prior_imagined_hand(obj, side)
+        real = sample_receiving_hand(3, side=side, beta=np.zeros(10))
+        result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m)
+        sel = result.selection
+        assert sel.feasible, f"{object_id} {side}: {sel.reason}"
+        assert 0.001 <= sel.grasp.width_m <= 0.039
+        assert sel.terms.clearance_to_hand_m >= 0.02
+        # Off the usage region: no contact point lies on it.
+        assert not np.any(obj.is_usage_point(sel.grasp.contact_points_O_m, max_distance_m=0.003))
+        assert sel.q_handover_rad is not None and sel.q_pick_rad is not None
+        assert result.num_candidates >= 1
+
+
+def test_no_fitting_grasp_says_width():
+    obj = load_object("can")  # 66 mm: nothing fits the inward mounting's 1-39 mm
+    imagined = prior_imagined_hand(obj, "right")
+    real = sample_receiving_hand(0, side="right")
+    result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, check_reach=False)
+    assert not result.selection.feasible
+    assert "no feasible grasp" in result.selection.reason and "width" in result.selection.reason
+
+
+def test_a_hand_no_grasp_can_clear_says_clearance():
+    obj = load_object("knife")
+    imagined = prior_imagined_hand(obj, "right")
+    config = SelectionConfig(min_clearance_m=0.5)  # nothing clears a hand by half a metre
+    real = sample_receiving_hand(0, side="right")
+    result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, check_reach=False, selection=config)
+    assert not result.selection.feasible and "clears the hand" in result.selection.reason
