@@ -165,6 +165,19 @@ def _cmd_grasps(args) -> int:
     return 0 if sel.feasible else 1
 
 
+def _cmd_gallery(args) -> int:
+    from handover.bench.gallery import write_gallery
+    from handover.objects import OBJECT_IDS
+
+    ids = list(OBJECT_IDS) if args.objects == "all" else args.objects.split(",")
+    paths = write_gallery(Path(args.out), ids, progress=None if args.json else print)
+    if args.json:
+        print(json.dumps({"images": [str(p) for p in paths]}))
+    else:
+        print(f"gallery: {paths[-1]}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="handover", description="Robot-to-human handovers on Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -187,6 +200,12 @@ def main(argv: list[str] | None = None) -> int:
     grasps.add_argument("--seed", type=int, default=0, help="seed of the receiving hand's pose")
     grasps.add_argument("--json", action="store_true")
     grasps.set_defaults(func=_cmd_grasps)
+
+    gallery = sub.add_parser("gallery", help="render each object with its imagined hands and selected grasp (Fig. 9)")
+    gallery.add_argument("--objects", default="all", help="all, or ids separated by commas")
+    gallery.add_argument("--out", default="out/gallery", help="folder for the PNG images")
+    gallery.add_argument("--json", action="store_true")
+    gallery.set_defaults(func=_cmd_gallery)
 
     args = parser.parse_args(argv)
     try:
