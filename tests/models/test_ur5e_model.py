@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
+from handover.bench.station_checks import dh_agreement
 from handover.modelgen import ur5e
 from handover.paths import make_parser, models_dir
 
@@ -19,20 +20,10 @@ def plant_and_instance():
     return plant, instance
 
 
-def test_tool0_matches_dh_table_at_random_configurations(plant_and_instance):
-    plant, instance = plant_and_instance
-    context = plant.CreateDefaultContext()
-    rng = np.random.default_rng(7)
-    base = plant.GetFrameByName("base_link", instance)
-    tool0 = plant.GetFrameByName("tool0", instance)
-    for _ in range(100):
-        q = rng.uniform(-2 * np.pi, 2 * np.pi, 6)
-        q[2] = rng.uniform(-np.pi, np.pi)
-        plant.SetPositions(context, instance, q)
-        X = plant.CalcRelativeTransform(context, base, tool0).GetAsMatrix4()
-        X_dh = ur5e.dh_forward_kinematics(q)
-        assert np.max(np.abs(X[:3, 3] - X_dh[:3, 3])) < 1e-6
-        assert np.max(np.abs(X[:3, :3] - X_dh[:3, :3])) < 1e-6
+def test_tool0_matches_dh_table_at_random_configurations():
+    figures = dh_agreement(num_configurations=100)
+    assert figures["max_position_error_m"] < 1e-6
+    assert figures["max_rotation_error"] < 1e-6
 
 
 def test_base_frame_is_base_link_turned_pi(plant_and_instance):
