@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need_debs=()
-for pkg in libegl1 libgl1 libgomp1 libusb-1.0-0 libx11-6 libxrender1; do
+for pkg in libegl1 libgl1 libgomp1 libusb-1.0-0 libx11-6 libxrender1 espeak-ng sox; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_debs+=("$pkg")
 done
 if [ ${#need_debs[@]} -gt 0 ]; then
