@@ -178,6 +178,13 @@ def _cmd_gallery(args) -> int:
     return 0
 
 
+def _cmd_perceive(args) -> int:
+    from handover.bench.perceive import main as perceive_main
+
+    argv = ["--trials", str(args.trials), "--seed", str(args.seed)] + (["--json"] if args.json else [])
+    return perceive_main(argv)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="handover", description="Robot-to-human handovers on Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -206,6 +213,12 @@ def main(argv: list[str] | None = None) -> int:
     gallery.add_argument("--out", default="out/gallery", help="folder for the PNG images")
     gallery.add_argument("--json", action="store_true")
     gallery.set_defaults(func=_cmd_gallery)
+
+    perceive = sub.add_parser("perceive", help="hand perception on simulated receivers, measured against the true hand")
+    perceive.add_argument("--trials", type=int, default=100)
+    perceive.add_argument("--seed", type=int, default=0)
+    perceive.add_argument("--json", action="store_true")
+    perceive.set_defaults(func=_cmd_perceive)
 
     args = parser.parse_args(argv)
     try:

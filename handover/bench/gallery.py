@@ -23,6 +23,7 @@ from pydrake.systems.sensors import CameraInfo
 from handover.grasping.antipodal import GripperGeometry
 from handover.hand import get_hand_model
 from handover.imagery.prior import prior_imagined_hand
+from handover.meshio import obj_text
 from handover.modelgen import gripper_2fg7
 from handover.modelgen.receiver_hand import SKIN_COLOR
 from handover.objects import OBJECT_IDS, load_object
@@ -55,15 +56,6 @@ def configuration(object_id: str, side: str) -> GalleryEntry:
     return GalleryEntry(object_id, side, "none", selection, imagined)
 
 
-def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
-    n = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
-    lines += [f"vn {x:.5f} {y:.5f} {z:.5f}" for x, y, z in n]
-    lines += [f"f {a + 1}//{k + 1} {b + 1}//{k + 1} {c + 1}//{k + 1}" for k, (a, b, c) in enumerate(faces)]
-    path.write_text("\n".join(lines) + "\n")
-
-
 def render_entry(entry: GalleryEntry, width: int = 480, height: int = 360) -> np.ndarray:
     """An RGB image (H, W, 3) of the object, its imagined hand and the selected gripper."""
     obj = load_object(entry.object_id)
@@ -74,7 +66,7 @@ def render_entry(entry: GalleryEntry, width: int = 480, height: int = 360) -> np
     plant.WeldFrames(plant.world_frame(), plant.get_body(plant.GetBodyIndices(o)[0]).body_frame())
     with tempfile.TemporaryDirectory() as tmp:
         hand_obj = Path(tmp) / "hand.obj"
-        _write_obj(hand_obj, entry.imagined.vertices_O_m, np.asarray(get_hand_model(entry.side).faces))
+        hand_obj.write_text(obj_text(entry.imagined.vertices_O_m, np.asarray(get_hand_model(entry.side).faces)))
         from pydrake.geometry import Mesh
 
         rgba = np.array([float(c) for c in SKIN_COLOR.split()])

@@ -52,10 +52,8 @@ def select_handover_grasp(
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
     cloud = object_model.sample_point_cloud(num_points, seed)
-    # Sized for speed: about 2000 candidates judged, most rejected by a coarse pass.
-    config = GraspSearchConfig(
-        avoid_usage_region=True, num_seed_points=120, num_approach_angles=8, approach_offsets_m=(0.0, 0.015), seed=seed
-    )
+    # About 3600 candidates judged, most rejected by a coarse pass on a quarter of the points.
+    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=150, num_approach_angles=8, seed=seed)
     candidates, rejected = sample_antipodal_grasps(cloud, gripper, config)
     t_candidates = time.perf_counter() - t0
     # The same grasp picks the object from the table and hands it over (no regrasp).
