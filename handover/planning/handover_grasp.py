@@ -8,6 +8,7 @@ IK at the handover pose and at the pick from the table, best grasp first.
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +27,17 @@ class HandoverGraspResult:
     num_candidates: int
     num_pickable: int
     timings_s: dict = field(default_factory=dict)
+
+
+@lru_cache(maxsize=64)
+def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points: int = 1024, seed: int = 0):
+    """The object's grasp candidates off its usage region. They do not depend on the hand,
+    so they are computed once per object, mounting and seed and reused."""
+    cloud = object_model.sample_point_cloud(num_points, seed)
+    # About 3600 candidates judged, most rejected by a coarse pass on a quarter of the points.
+    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=150, num_approach_angles=8, seed=seed)
+    candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config)
+    return tuple(candidates), rejected
 
 
 def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 120) -> np.ndarray:
@@ -51,16 +63,14 @@ def select_handover_grasp(
 ) -> HandoverGraspResult:
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
-    cloud = object_model.sample_point_cloud(num_points, seed)
-    # About 3600 candidates judged, most rejected by a coarse pass on a quarter of the points.
-    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=150, num_approach_angles=8, seed=seed)
-    candidates, rejected = sample_antipodal_grasps(cloud, gripper, config)
+    candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed)
+    rejected = dict(rejected)
     t_candidates = time.perf_counter() - t0
     # The same grasp picks the object from the table and hands it over (no regrasp).
     if candidates:
         X = np.stack([g.X_OG for g in candidates])
         up = (X_WO_table[None] @ X)[:, 2, 2]
-        pickable = clears_support(X, X_WO_table, gripper, config.support_clearance_m) & (up <= 0.3)
+        pickable = clears_support(X, X_WO_table, gripper, GraspSearchConfig.support_clearance_m) & (up <= 0.3)
         n_unpickable = int((~pickable).sum())
         if n_unpickable:
             rejected["cannot be picked from the table"] = n_unpickable
@@ -88,7 +98,7 @@ def select_handover_grasp(
 
     t1 = time.perf_counter()
     size = float(np.max(object_model.extents_m))
-    result = select_grasp(pickable_candidates, imagined, gripper, size, selection, feasible, rejected)
+    result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1
     placement = place_handover(imagined.frame_O, real_hand, result.grasp.X_OG) if result.feasible else None
     return HandoverGraspResult(
