@@ -66,11 +66,12 @@ def _camera_params(camera) -> _Cam:
                 X, near, far)
 
 
-def render_views(receiving_hand: ReceivingHand, cameras=None, *, forearm: bool = True, depth_noise_m_at_1m: float = 0.0,
-                 rng: np.random.Generator | None = None) -> list[RgbdView]:
+def render_views(receiving_hand: ReceivingHand | None, cameras=None, *, forearm: bool = True,
+                 depth_noise_m_at_1m: float = 0.0, rng: np.random.Generator | None = None) -> list[RgbdView]:
     """Colour + depth images of a receiving hand over the station's table from each camera
-    (default: the station's two D435i), as RgbdViews. ``depth_noise_m_at_1m`` adds a
-    D435i-like Gaussian depth noise whose σ grows with the square of the range."""
+    (default: the station's two D435i), as RgbdViews; ``None``: the empty table.
+    ``depth_noise_m_at_1m`` adds a D435i-like Gaussian depth noise whose σ grows with the
+    square of the range (σ = value · z²)."""
     from pydrake.geometry import (
         Box, Capsule, ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, GeometryId,
         MakeRenderEngineVtk, Mesh, PerceptionProperties, RenderCameraCore, RenderEngineVtkParams, RenderLabel, Rgba,
@@ -92,12 +93,12 @@ def render_views(receiving_hand: ReceivingHand, cameras=None, *, forearm: bool =
     sx, sy, sz = TABLE_SIZE_M
     engine.RegisterVisual(GeometryId.get_new_id(), Box(sx, sy, sz), props(TABLE_RGBA, 1),
                           RigidTransform([TABLE_CENTER_XY_M[0], TABLE_CENTER_XY_M[1], -sz / 2]), False)
-    model = get_hand_model(receiving_hand.side)
     with tempfile.TemporaryDirectory() as tmp:
-        obj = os.path.join(tmp, "hand.obj")
-        write_hand_obj(receiving_hand.vertices_W_m, model.faces, obj)
-        engine.RegisterVisual(GeometryId.get_new_id(), Mesh(obj), props(SKIN_RGBA, 2), RigidTransform(), False)
-        if forearm:
+        if receiving_hand is not None:
+            obj = os.path.join(tmp, "hand.obj")
+            write_hand_obj(receiving_hand.vertices_W_m, get_hand_model(receiving_hand.side).faces, obj)
+            engine.RegisterVisual(GeometryId.get_new_id(), Mesh(obj), props(SKIN_RGBA, 2), RigidTransform(), False)
+        if forearm and receiving_hand is not None:
             wrist = np.asarray(receiving_hand.pose.translation_m, float)
             elbow = np.asarray(receiving_hand.elbow_W_m, float)
             axis = elbow - wrist

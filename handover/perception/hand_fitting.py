@@ -10,8 +10,8 @@ mirrored too). The right-frame result maps back with ``mirror_axis_angle`` and t
 1. **Hypotheses** from PCA of the points: for every side (mirror) and every receiving
    preset (OPEN_PALM / PRECISION / POWER, ``finger_preset``) the preset's template vertex
    PCA axes are aligned to the cloud's, trying the axis sign combinations (4 proper
-   rotations; optionally with the two largest axes swapped, which matters for a compact
-   fist) → 2 × 3 × 4 (× 2) rigid starts.
+   rotations; optionally also with the two largest axes swapped, for a compact fist) →
+   2 × 3 × 4 (× 2) rigid starts.
 2. **Coarse rigid ICP** on all starts at once: robust (Cauchy-weighted) two-sided
    correspondences — observed points → nearest template vertex, camera-facing template
    vertices → nearest observed point — and a weighted Kabsch step per iteration.
@@ -24,13 +24,16 @@ mirrored too). The right-frame result maps back with ``mirror_axis_angle`` and t
    shape coefficients) with an N(0, 1) prior. The data term is robust (Cauchy, scale
    ``robust_scale_m``) and two-sided: observed points → nearest sample of the model
    surface (vertices and face centroids, point-to-plane plus a fraction of the tangential
-   offset), and camera-facing model samples → nearest observed point.
+   offset), and camera-facing model vertices → nearest observed point (self-occlusion is
+   ignored; the robust kernel absorbs it). Nearest neighbours, normals and visibility are
+   refreshed every ``correspondence_every`` iterations. The LBS runs in ``hand_forward``
+   (the model's own buffers, elementwise products; a test checks it equals
+   ``HandModel.forward``).
 4. The side whose best hypothesis has the lower data cost wins.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -57,16 +60,16 @@ _M = np.diag([1.0, -1.0, 1.0])
 class FitConfig:
     """Tunables of the fit (defaults sized for ≤ 0.2 s on 2 CPU cores)."""
 
-    num_points_coarse: int = 160  # observed points used by the rigid ICP stage
-    num_points_fine: int = 320  # observed points used by the articulated stage
+    num_points_coarse: int = 100  # observed points used by the rigid ICP stage
+    num_points_fine: int = 160  # observed points used by the articulated stage
     voxel_m: float = 0.004  # voxel grid for even sampling across views before subsampling
-    num_model_points_coarse: int = 300  # template vertices used by the rigid stage
-    try_axis_swap: bool = True
-    icp_iterations: int = 10
+    num_model_points_coarse: int = 200  # template vertices used by the rigid stage
+    try_axis_swap: bool = False  # also try the two largest PCA axes swapped (a compact fist); doubles stage 1
+    icp_iterations: int = 8
     top_k_per_side: int = 2
     best_per_preset: bool = False  # refine the best rigid start of every (side, preset) instead of top k per side
-    iterations: int = 40
-    correspondence_every: int = 2  # nearest neighbours are refreshed every this many iterations
+    iterations: int = 26
+    correspondence_every: int = 3  # nearest neighbours are refreshed every this many iterations
     robust_scale_m: float = 0.01
     robust_scale_coarse_m: float = 0.02
     dense_surface: bool = True  # model surface = vertices + face centroids (else vertices only)
@@ -163,7 +166,10 @@ def subsample_points(points: np.ndarray, n: int, voxel_m: float, rng: np.random.
     """Even subsampling: one point per voxel (the first), then at most n at random."""
     if voxel_m > 0 and len(points) > n:
         keys = np.floor(points / voxel_m).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
+        keys -= keys.min(0)
+        span = keys.max(0) + 1
+        flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+        _, first = np.unique(flat, return_index=True)
         points = points[np.sort(first)]
     if len(points) > n:
         points = points[rng.choice(len(points), n, replace=False)]
@@ -240,7 +246,7 @@ def _rigid_stage(obs_sets: list[np.ndarray], cams_sets: list[np.ndarray], st: _S
     def correspond(R, t):
         mv = src_v @ R.transpose(1, 2) + t[:, None]
         mn = src_n @ R.transpose(1, 2)
-        dist = torch.cdist(obs_b, mv)  # (B, N, M)
+        dist = torch.cdist(obs_b, mv)
         d_om, j_om = dist.min(2)  # obs → model
         d_mo, i_mo = dist.min(1)  # model → obs
         d_om, d_mo = d_om.square(), d_mo.square()
@@ -342,8 +348,14 @@ def hand_forward(model, rmats: torch.Tensor, translation: torch.Tensor, beta: to
     return verts, torch.cat((joints, verts[:, model.fingertip_ids]), 1)
 
 
-def _surface_samples(v: torch.Tensor, faces: torch.Tensor, dense: bool) -> tuple[torch.Tensor, torch.Tensor]:
-    """Vertices (and with ``dense`` the face centroids), (B, S, 3), with detached unit normals."""
+def _surface_samples(v: torch.Tensor, faces: torch.Tensor, dense: bool, normals: torch.Tensor | None = None):
+    """Vertices (and with ``dense`` the face centroids), (B, S, 3), with detached unit normals
+    (``normals`` given: reuse them, as between correspondence updates)."""
+    if normals is not None:
+        if not dense:
+            return v, normals
+        cen = (v[:, faces[:, 0]] + v[:, faces[:, 1]] + v[:, faces[:, 2]]) / 3.0
+        return torch.cat((v, cen), 1), normals
     with torch.no_grad():
         vd = v.detach()
         tri = vd[:, faces]  # (B, F, 3, 3)
@@ -391,13 +403,11 @@ def _refine(obs_sets, cams_sets, side_idx, preset_idx, R0, t0, st: _Static, cfg:
 
     corr = [None]
     it_box = [0]
-    obs_np = obs.numpy()
-    tree_of = {}
-    trees = []
-    for k, sidx in enumerate(side_idx):  # one tree per side's point set
-        if int(sidx) not in tree_of:
-            tree_of[int(sidx)] = cKDTree(obs_np[k])
-        trees.append(tree_of[int(sidx)])
+    nv_model = model.v_template.shape[0]
+    vid = torch.arange(nv_model)
+    sample_corners = torch.cat((torch.stack((vid, vid, vid), 1), st.faces), 0) if cfg.dense_surface else torch.stack((vid, vid, vid), 1)
+    side_idx = np.asarray(side_idx)
+    trees = [(cKDTree(obs_sets[s]), side_idx == s) for s in np.unique(side_idx)]
 
     def evaluate(with_priors: bool):
         w = torch.softmax(logits, -1)
@@ -408,18 +418,23 @@ def _refine(obs_sets, cams_sets, side_idx, preset_idx, R0, t0, st: _Static, cfg:
         beta = torch.zeros(B, sk.NUM_BETAS)
         beta = torch.cat((beta_free, beta[:, n_beta:]), 1)
         verts, _ = hand_forward(model, rm, t, beta)
-        samples, normals = _surface_samples(verts, st.faces, cfg.dense_surface)
+        refresh = corr[0] is None or it_box[0] % cfg.correspondence_every == 0
         with torch.no_grad():
-            if corr[0] is None or it_box[0] % cfg.correspondence_every == 0:
+            if refresh:
+                samples, normals = _surface_samples(verts.detach(), st.faces, cfg.dense_surface)
                 j_om = torch.cdist(obs, samples).min(2).indices  # (B, N) observed → model surface
                 vd = verts.detach().numpy()
-                i_mo = torch.as_tensor(np.stack([trees[k].query(vd[k])[1] for k in range(B)]))  # (B, V) model → observed
-                corr[0] = (j_om, i_mo)
-            j_om, i_mo = corr[0]
-            nv = verts.shape[1]
-            to_cam = cams[:, None] - verts.detach()[:, :, None]
-            vis = ((to_cam * normals[:, :nv, None]).sum(-1) > 0).any(-1).to(f32)
-        s_om = torch.gather(samples, 1, j_om[..., None].expand(-1, -1, 3))
+                i_mo = np.empty(vd.shape[:2], np.int64)
+                for tree, sel in trees:  # (B, V) model vertices → observed, one query per side
+                    i_mo[sel] = tree.query(vd[sel].reshape(-1, 3))[1].reshape(-1, vd.shape[1])
+                i_mo = torch.as_tensor(i_mo)
+                nv = verts.shape[1]
+                to_cam = cams[:, None] - verts.detach()[:, :, None]
+                vis = ((to_cam * normals[:, :nv, None]).sum(-1) > 0).any(-1).to(f32)
+                corr[0] = (j_om, i_mo, normals, vis)
+            j_om, i_mo, normals, vis = corr[0]
+        corners = sample_corners[j_om]  # (B, N, 3) vertex ids of the matched samples
+        s_om = torch.gather(verts, 1, corners.reshape(B, -1, 1).expand(-1, -1, 3)).view(B, -1, 3, 3).mean(2)
         n_om = torch.gather(normals, 1, j_om[..., None].expand(-1, -1, 3))
         r = obs - s_om
         rn = (r * n_om).sum(-1)

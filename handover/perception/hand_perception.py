@@ -7,7 +7,6 @@ gives ``found=False`` with a reason; corrupt input raises ``ValueError`` naming 
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -34,8 +34,9 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     """The object's grasp candidates off its usage region. They do not depend on the hand,
     so they are computed once per object, mounting and seed and reused."""
     cloud = object_model.sample_point_cloud(num_points, seed)
-    # About 3600 candidates judged, most rejected by a coarse pass on a quarter of the points.
-    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=150, num_approach_angles=8, seed=seed)
+    # About 10 000 candidates judged (at least 100 kept for most objects that fit), most
+    # rejected by a coarse pass on a quarter of the points.
+    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=400, num_approach_angles=8, seed=seed)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config)
     return tuple(candidates), rejected
 
