@@ -181,7 +181,7 @@ def _cmd_gallery(args) -> int:
 def _cmd_perceive(args) -> int:
     from handover.bench.perceive import main as perceive_main
 
-    argv = ["--trials", str(args.trials), "--seed", str(args.seed)] + (["--json"] if args.json else [])
+    argv = ["--trials", str(args.trials), "--seed", str(args.seed), "--scene", args.scene] + (["--json"] if args.json else [])
     return perceive_main(argv)
 
 
@@ -217,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     perceive = sub.add_parser("perceive", help="hand perception on simulated receivers, measured against the true hand")
     perceive.add_argument("--trials", type=int, default=100)
     perceive.add_argument("--seed", type=int, default=0)
+    perceive.add_argument("--scene", choices=["station", "mesh"], default="station")
     perceive.add_argument("--json", action="store_true")
     perceive.set_defaults(func=_cmd_perceive)
 

@@ -14,11 +14,13 @@ import os
 import sys
 import tempfile
 import time
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from handover.hand import ReceivingHand, get_hand_model, sample_receiving_hand
+from handover.meshio import obj_text
 from handover.perception.hand_segmentation import SKIN_RGBA, RgbdView
 
 TABLE_SIZE_M = (1.4, 1.2, 0.05)
@@ -30,16 +32,36 @@ FOREARM_RADIUS_M = 0.032
 
 def write_hand_obj(vertices: np.ndarray, faces: np.ndarray, path: str) -> None:
     """An OBJ of a posed hand with per-face normals (Drake's renderer needs normals)."""
-    v = np.asarray(vertices, float)
-    f = np.asarray(faces, int)
-    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    lines = ["# posed hand"]
-    lines += [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in v]
-    lines += [f"vn {a:.6f} {b:.6f} {c:.6f}" for a, b, c in n]
-    lines += [f"f {a + 1}//{k + 1} {b + 1}//{k + 1} {c + 1}//{k + 1}" for k, (a, b, c) in enumerate(f)]
     with open(path, "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+        fh.write(obj_text(vertices, faces, ["posed hand"]))
+
+
+def render_station_views(receiver_seed: int, scenario=None) -> tuple[list[RgbdView], ReceivingHand]:
+    """The station's own camera images of its simulated receiver (robot, table and object
+    in view), and the receiver's true hand."""
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import MakeStation
+
+    scenario = scenario or load_scenario(scenario_path("default"))
+    scenario.receiver.enabled = True
+    scenario.receiver.seed = receiver_seed
+    station = MakeStation(scenario)
+    context = station.CreateDefaultContext()
+    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
+    station.GetInputPort("gripper.position").FixValue(context, [0.039])
+    station.GetInputPort("gripper.force_limit").FixValue(context, [40.0])
+    truth = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
+    views = []
+    for camera in scenario.cameras:
+        c = _camera_params(camera)
+        color = station.GetOutputPort(f"{camera.name}.color_image").Eval(context)
+        depth = station.GetOutputPort(f"{camera.name}.depth_image").Eval(context)
+        views.append(RgbdView(
+            color_rgba=np.array(color.data, dtype=np.uint8).reshape(c.height, c.width, 4),
+            depth_m=np.array(depth.data, dtype=np.float32).reshape(c.height, c.width),
+            fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy, X_WC=c.X_WC, name=c.name,
+        ))
+    return views, truth
 
 
 @dataclass(frozen=True)
@@ -143,23 +165,39 @@ def _summary(values) -> dict:
     return {"median": float(np.median(v)), "p90": float(np.percentile(v, 90)), "max": float(v.max()), "mean": float(v.mean())}
 
 
+def _with_depth_noise(view: RgbdView, sigma_at_1m: float, rng: np.random.Generator) -> RgbdView:
+    d = np.array(view.depth_m, dtype=np.float32)
+    fin = np.isfinite(d) & (d > 0)
+    d[fin] += (rng.standard_normal(fin.sum()) * sigma_at_1m * d[fin] ** 2).astype(np.float32)
+    return dataclasses.replace(view, depth_m=d)
+
+
 def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: float = 0.0015, forearm: bool = True,
-                             config=None, progress=None) -> dict:
+                             config=None, progress=None, scene: str = "station") -> dict:
     """Sample ``trials`` receiving hands (seeded), render, perceive, compare with the truth.
 
     Returns ``{"trials", "seed", "handedness_accuracy", "found_rate", "center_error_m",
     "direction_error_deg", "palm_normal_error_deg", "time_per_frame_s", "cpu_time_per_frame_s",
     "targets", "meets_targets", "records"}``; the error entries are {median, p90, max, mean}
     over the trials where a hand was found. Times are ``perceive_hand`` only (rendering
-    excluded); cpu time is this process's, which a busy machine inflates less than wall time."""
+    excluded); cpu time is this process's, which a busy machine inflates less than wall time.
+
+    ``scene="station"`` (default) renders the simulated station with its receiver (the
+    robot, table and object in view; the receiver's true hand is the reference);
+    ``scene="mesh"`` renders only the skinned hand model over the table."""
     from handover.perception.hand_perception import HandPerceptionConfig, perceive_hand
 
     config = config or HandPerceptionConfig()
     rng = np.random.default_rng(seed)
     records = []
     for k in range(trials):
-        rh = sample_receiving_hand(rng)
-        views = render_views(rh, forearm=forearm, depth_noise_m_at_1m=depth_noise_m_at_1m, rng=rng)
+        if scene == "station":
+            views, rh = render_station_views(seed * 100_000 + k)
+            if depth_noise_m_at_1m > 0:
+                views = [_with_depth_noise(v, depth_noise_m_at_1m, rng) for v in views]
+        else:
+            rh = sample_receiving_hand(rng)
+            views = render_views(rh, forearm=forearm, depth_noise_m_at_1m=depth_noise_m_at_1m, rng=rng)
         t0, c0 = time.perf_counter(), time.process_time()
         obs = perceive_hand(views, config)
         dt, dc = time.perf_counter() - t0, time.process_time() - c0
@@ -193,6 +231,7 @@ def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: flo
         "trials": trials,
         "seed": seed,
         "depth_noise_m_at_1m": depth_noise_m_at_1m,
+        "scene": scene,
         "handedness_accuracy": float(np.mean([r["side_correct"] for r in records])) if records else float("nan"),
         "found_rate": float(np.mean([r["found"] for r in records])) if records else float("nan"),
         "center_error_m": _summary(r["center_error_m"] for r in records),
@@ -245,7 +284,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     ap.add_argument("--noise-mm", type=float, default=1.5, help="depth noise sigma at 1 m (mm), grows with range squared")
-    ap.add_argument("--no-forearm", action="store_true", help="render the hand without the sleeved forearm")
+    ap.add_argument("--no-forearm", action="store_true", help="render the hand without the sleeved forearm (mesh scene)")
+    ap.add_argument("--scene", choices=["station", "mesh"], default="station",
+                    help="station: the simulated station's receiver (default); mesh: the skinned hand alone")
     args = ap.parse_args(argv)
     if args.trials < 1:
         ap.error("--trials must be at least 1")
@@ -255,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\r  {k}/{n}", end="", file=sys.stderr, flush=True)
 
     result = run_perception_benchmark(args.trials, args.seed, depth_noise_m_at_1m=args.noise_mm / 1000.0,
-                                      forearm=not args.no_forearm, progress=progress)
+                                      forearm=not args.no_forearm, progress=progress, scene=args.scene)
     if args.json:
         print(json.dumps(result, default=float))
     else:

@@ -24,6 +24,7 @@ from handover.hand import skeleton as sk
 from handover.hand.limits import LIMITS_RAD
 from handover.hand.model import get_hand_model
 from handover.meshio import obj_text
+from handover.perception.hand_segmentation import SKIN_RGBA
 from handover.types import Hand
 
 TISSUE_DENSITY_KG_M3 = 1100.0
@@ -31,7 +32,7 @@ TWO_DOF_JOINTS = (1, 4, 7, 10, 13, 14)  # finger MCPs, thumb CMC and MCP
 # Finger joint strength: a few N m at the MCP, less distally (grip studies put a finger's
 # flexion torque at the MCP around 1-3 N m); the PD gains give a soft, human-like hold.
 JOINT_EFFORT_NM = {"mcp": 1.5, "pip": 0.8, "dip": 0.5, "cmc": 2.0, "ip": 0.6}
-SKIN_COLOR = "0.86 0.66 0.55 1"  # must match the perception's skin model
+SKIN_COLOR = " ".join(f"{c:g}" for c in SKIN_RGBA)  # the colour hand perception segments
 
 
 @dataclass(frozen=True)
