@@ -185,9 +185,24 @@ def _cmd_perceive(args) -> int:
     return perceive_main(argv)
 
 
+# Subcommands whose parsers live with their stage; the rest of the command line is theirs.
+_DELEGATED = {
+    "intent": ("handover.intent.bench", "main_intent", "infer the task from an utterance, audio or a batch"),
+    "intent-bench": ("handover.intent.bench", "main_intent_bench", "intent accuracy per level and backend"),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in _DELEGATED:
+        import importlib
+
+        module, function, _ = _DELEGATED[argv[0]]
+        return getattr(importlib.import_module(module), function)(argv[1:])
     parser = argparse.ArgumentParser(prog="handover", description="Robot-to-human handovers on Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
+    for name, (_, _, help_text) in _DELEGATED.items():
+        sub.add_parser(name, help=help_text + f" (handover {name} --help)")
 
     pick = sub.add_parser("pick", help="simulate the UR5e picking an object from the table and lifting it")
     pick.add_argument("--object", help="object id (see models/objects), or all")

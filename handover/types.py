@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -193,3 +195,81 @@ class HandoverPlacement:
     H: np.ndarray
     X_WG: np.ndarray
     X_WO: np.ndarray
+
+
+# Where the receiving hand came from: the person's words, the perceived hand, or nowhere.
+HandSource = Literal["utterance", "observed", "none"]
+
+
+@dataclass(frozen=True)
+class IntentResult:
+    """The intent stage's answer: the paper's task sentence, or a clarification question.
+
+    ``task`` is "Pass the <object> to the <left|right> hand of human" when both the object
+    and the hand are known and no clarification is needed, else "". ``object_id`` and
+    ``hand`` may still be set while clarifying (the best guess, e.g. the object is known
+    but no hand is). ``confidence`` is the probability (0..1) the backend gives its
+    object; ``runner_up`` the second most likely object. ``not_in_catalogue`` names an
+    object the person asked for that the catalogue lacks ("spoon"). ``latency_s`` is the
+    wall time of the inference (speech recognition excluded).
+    """
+
+    task: str
+    object_id: str | None
+    hand: Hand | None
+    confidence: float
+    runner_up: str | None = None
+    runner_up_confidence: float = 0.0
+    clarify: str | None = None
+    hand_source: HandSource = "none"
+    not_in_catalogue: str | None = None
+    backend: str = ""
+    latency_s: float = 0.0
+    utterance: str = ""  # the request text the result answers (after the wake phrase)
+
+    @property
+    def ok(self) -> bool:
+        """True when the result is a task the robot can execute (no clarification)."""
+        return bool(self.task) and self.clarify is None
+
+    @classmethod
+    def idle(cls, backend: str = "") -> "IntentResult":
+        """No request has been made yet."""
+        return cls(task="", object_id=None, hand=None, confidence=0.0, backend=backend)
+
+    def as_dict(self) -> dict:
+        return {
+            "object": self.object_id,
+            "hand": self.hand.value if self.hand is not None else None,
+            "task": self.task,
+            "confidence": round(float(self.confidence), 4),
+            "clarify": self.clarify,
+            "runner_up": self.runner_up,
+            "runner_up_confidence": round(float(self.runner_up_confidence), 4),
+            "hand_source": self.hand_source,
+            "not_in_catalogue": self.not_in_catalogue,
+            "backend": self.backend,
+            "latency_s": round(float(self.latency_s), 4),
+            "utterance": self.utterance,
+        }
+
+
+@dataclass(frozen=True)
+class Utterance:
+    """A request to the intent stage: text, a WAV file, or raw audio samples.
+
+    ``seq`` numbers the requests: the intent system infers again only when it changes, so
+    evaluating a port twice never reruns a model. ``seq == 0`` with nothing set means "no
+    request yet". Exactly one of ``text``, ``wav_path``, ``samples`` is used, in that order.
+    ``text`` is the request itself (no wake phrase needed); audio must contain "Hey robot".
+    """
+
+    seq: int = 0
+    text: str | None = None
+    wav_path: str | Path | None = None
+    samples: np.ndarray | None = field(default=None, compare=False)  # mono float in [-1, 1]
+    sample_rate_hz: int = 16000
+
+    @property
+    def is_empty(self) -> bool:
+        return self.text is None and self.wav_path is None and self.samples is None

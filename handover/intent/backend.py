@@ -1,0 +1,125 @@
+"""The interface every intent backend implements, the registry, and the shared decision
+rules that turn a backend's object probabilities into an :class:`IntentResult`.
+
+The rules are the same for every backend, so no backend can emit anything but a
+catalogue object and a hand in the template, or a clarification question:
+
+* the hand comes from the utterance's words when it names one, else from the perceived
+  receiving hand, else the robot asks which hand;
+* two objects about equally likely -> "Do you want the A or the B?";
+* nothing fits -> "I don't know which object you mean - could you name it?";
+* a named object the catalogue lacks -> ``not_in_catalogue`` and a question.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Protocol, runtime_checkable
+
+from handover.intent.knowledge import TEMPLATE_NAMES
+from handover.intent.text import HandParse, find_not_in_catalogue, parse_hand, render_task
+from handover.intent.types import IntentResult
+from handover.types import Hand
+
+__all__ = [
+    "IntentBackend",
+    "BACKEND_NAMES",
+    "make_backend",
+    "decide",
+    "AMBIGUITY_RATIO",
+    "AMBIGUITY_MAX_TOP",
+    "NONE_FITS_QUESTION",
+]
+
+BACKEND_NAMES = ("embedded", "openai", "smollm2")
+
+# Ask "A or B?" when the runner-up is at least this fraction of the top object's probability
+# and the top one is below AMBIGUITY_MAX_TOP: the two are about equally likely.
+AMBIGUITY_RATIO = 0.6
+AMBIGUITY_MAX_TOP = 0.5
+# Two objects named outright ("the knife ... the hammer") are a question unless one clearly wins.
+NAMED_AMBIGUITY_RATIO = 0.3
+# Below this the top object is a guess: ask rather than act.
+LOW_CONFIDENCE = 0.35
+NONE_FITS_QUESTION = "I don't know which object you mean \u2014 could you name it?"
+
+
+@runtime_checkable
+class IntentBackend(Protocol):
+    name: str
+
+    def infer(self, utterance: str, observed_hand: Hand | None = None) -> IntentResult: ...
+
+
+def _catalogue_list() -> str:
+    names = list(TEMPLATE_NAMES.values())
+    return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def decide(
+    probs: dict[str, float],
+    utterance: str,
+    observed_hand: Hand | None,
+    backend: str,
+    started_s: float,
+    fits: bool = True,
+    hand_parse: HandParse | None = None,
+    not_in_catalogue: str | None = "auto",
+    named: frozenset[str] = frozenset(),
+) -> IntentResult:
+    """Apply the shared rules to a backend's object probabilities (summing to 1).
+
+    ``fits`` False: nothing in the catalogue matches the request. ``named``: the objects
+    the utterance names outright. ``not_in_catalogue``: "auto" looks for a requested
+    non-catalogue object in the utterance; None skips that.
+    """
+    ranked = sorted(probs.items(), key=lambda kv: -kv[1])
+    (top, p1), (second, p2) = ranked[0], ranked[1]
+    hand_parse = hand_parse if hand_parse is not None else parse_hand(utterance)
+    if hand_parse.side is not None:
+        hand, hand_source = hand_parse.side, "utterance"
+    elif observed_hand is not None:
+        hand, hand_source = Hand(observed_hand), "observed"
+    else:
+        hand, hand_source = None, "none"
+    missing = find_not_in_catalogue(utterance) if not_in_catalogue == "auto" else not_in_catalogue
+
+    def result(task="", object_id=None, clarify=None, **kw):
+        return IntentResult(
+            task=task, object_id=object_id, hand=hand, confidence=float(p1), runner_up=second,
+            runner_up_confidence=float(p2), clarify=clarify, hand_source=hand_source, backend=backend,
+            latency_s=time.perf_counter() - started_s, utterance=utterance, **kw,
+        )
+
+    if missing:
+        hint = f" Would the {TEMPLATE_NAMES[top]} do?" if fits and p1 >= 0.5 else f" I can pass you the {_catalogue_list()}."
+        return result(clarify=f"The {missing} isn't among the objects I can pass.{hint}", not_in_catalogue=missing)
+    if not fits:
+        return result(clarify=NONE_FITS_QUESTION)
+    either = f"Do you want the {TEMPLATE_NAMES[top]} or the {TEMPLATE_NAMES[second]}?"
+    if p2 >= AMBIGUITY_RATIO * p1 and p1 < AMBIGUITY_MAX_TOP:
+        return result(object_id=top, clarify=either)
+    if {top, second} <= named and p2 >= NAMED_AMBIGUITY_RATIO * p1:
+        return result(object_id=top, clarify=either)
+    if p1 < LOW_CONFIDENCE:
+        return result(object_id=top, clarify=f"I'm not sure what you need — do you mean the {TEMPLATE_NAMES[top]}?")
+    if hand is None:
+        return result(object_id=top, clarify=f"Which hand should I pass the {TEMPLATE_NAMES[top]} to \u2014 left or right?")
+    return result(task=render_task(top, hand), object_id=top)
+
+
+def make_backend(name: str, **options) -> IntentBackend:
+    """Build a backend by name: ``embedded`` (default, offline), ``openai`` (a chat server), ``smollm2``."""
+    if name == "embedded":
+        from handover.intent.embedded import EmbeddedBackend
+
+        return EmbeddedBackend(**options)
+    if name == "openai":
+        from handover.intent.openai_backend import OpenAIChatBackend
+
+        return OpenAIChatBackend(**options)
+    if name == "smollm2":
+        from handover.intent.smollm2 import SmolLM2Backend
+
+        return SmolLM2Backend(**options)
+    raise ValueError(f"unknown intent backend {name!r}; choose one of {', '.join(BACKEND_NAMES)}")
