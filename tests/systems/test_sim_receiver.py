@@ -16,6 +16,13 @@ from handover.modelgen import receiver_hand
 from handover.paths import make_parser, models_dir
 
 
+def _palm_up(scenario, seed) -> float:
+    from handover.diagrams.station import sample_receiver_hand
+
+    scenario.receiver.seed = seed
+    return float(sample_receiver_hand(scenario).frame.palm_normal[2])
+
+
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_receiver_model_follows_the_hand_model(side):
     plant = MultibodyPlant(0.0)
@@ -41,6 +48,9 @@ def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
     scenario.receiver.enabled = True
     scenario.receiver.side = "right"
     scenario.receiver.grasp_type = "open_palm"
+    # A palm held level enough to carry a mug (the first such seed): on a palm tilted by
+    # 30 degrees a mug slides off before anyone's fingers close.
+    scenario.receiver.seed = next(s for s in range(100) if _palm_up(scenario, s) > 0.9)
     station = MakeStation(scenario)
     plant = sim_plant(station)
     simulator = Simulator(station)
