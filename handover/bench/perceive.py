@@ -40,16 +40,14 @@ def render_station_views(receiver_seed: int, scenario=None) -> tuple[list[RgbdVi
     """The station's own camera images of its simulated receiver (robot, table and object
     in view), and the receiver's true hand."""
     from handover.diagrams.scenario import load_scenario, scenario_path
-    from handover.diagrams.station import MakeStation
+    from handover.diagrams.station import MakeStation, hold_station_still
 
     scenario = scenario or load_scenario(scenario_path("default"))
     scenario.receiver.enabled = True
     scenario.receiver.seed = receiver_seed
     station = MakeStation(scenario)
     context = station.CreateDefaultContext()
-    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
-    station.GetInputPort("gripper.position").FixValue(context, [0.039])
-    station.GetInputPort("gripper.force_limit").FixValue(context, [40.0])
+    hold_station_still(station, context, scenario)
     truth = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
     views = []
     for camera in scenario.cameras:

@@ -16,7 +16,7 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.diagrams.scenario import Scenario, load_scenario, scenario_path
-from handover.diagrams.station import MakeStation, object_pose_on_table
+from handover.diagrams.station import MakeStation, hold_station_still, object_pose_on_table
 from handover.modelgen import ur5e
 from handover.paths import make_parser, models_dir
 
@@ -72,9 +72,7 @@ def camera_depth(scenario: Scenario) -> dict:
 
     station = MakeStation(scenario)
     context = station.CreateDefaultContext()
-    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
-    station.GetInputPort("gripper.position").FixValue(context, [0.039])
-    station.GetInputPort("gripper.force_limit").FixValue(context, [40.0])
+    hold_station_still(station, context, scenario)
     obj = load_object(scenario.object.id)
     X_OW = object_pose_on_table(scenario).inverse().GetAsMatrix4()
     out = {}

@@ -357,6 +357,14 @@ def _apply_sim_only_ports(builder: DiagramBuilder, plant: MultibodyPlant, scene_
     builder.ExportOutput(plant.get_state_output_port(), "sim.plant_state")
 
 
+def hold_station_still(station: Diagram, context, scenario: Scenario) -> None:
+    """Fixes the station's inputs to the arm at its initial joints and the gripper open,
+    for looking at a scene (cameras, the receiver) without a controller attached."""
+    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
+    station.GetInputPort("gripper.position").FixValue(context, [gripper_2fg7.mounting_geometry(scenario.mounting).max_width_m])
+    station.GetInputPort("gripper.force_limit").FixValue(context, [gripper_2fg7.GRIP_FORCE_RANGE_N[0]])
+
+
 def sim_plant(station: Diagram) -> MultibodyPlant:
     """The simulated station's plant (for benchmarks and tests; not for handover logic)."""
     return station.GetSubsystemByName("plant")
@@ -379,6 +387,7 @@ __all__ = [
     "station_port_names",
     "object_pose_on_table",
     "sim_plant",
+    "hold_station_still",
     "exported_port_names",
     "hardware_port_names",
     "camera_info",

@@ -9,7 +9,7 @@ from pydrake.systems.analysis import Simulator
 
 from handover.control.receiver import receiver_joint_positions
 from handover.diagrams.scenario import load_scenario, scenario_path
-from handover.diagrams.station import MakeStation, sim_plant
+from handover.diagrams.station import MakeStation, hold_station_still, sim_plant
 from handover.hand import finger_preset, get_hand_model
 from handover.hand.skeleton import JOINT_NAMES
 from handover.modelgen import receiver_hand
@@ -55,9 +55,7 @@ def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
     plant = sim_plant(station)
     simulator = Simulator(station)
     context = simulator.get_mutable_context()
-    station.GetInputPort("ur5e.position").FixValue(context, scenario.initial_joint_positions_rad)
-    station.GetInputPort("gripper.position").FixValue(context, [0.039])
-    station.GetInputPort("gripper.force_limit").FixValue(context, [40.0])
+    hold_station_still(station, context, scenario)
     hand = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
     assert hand.frame.palm_normal[2] > 0.5  # an open palm held up
     plant_context = plant.GetMyMutableContextFromRoot(context)
