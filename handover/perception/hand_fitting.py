@@ -61,16 +61,16 @@ class FitConfig:
     """Tunables of the fit (defaults sized for ≤ 0.2 s on 2 CPU cores)."""
 
     num_points_coarse: int = 100  # observed points used by the rigid ICP stage
-    num_points_fine: int = 160  # observed points used by the articulated stage
+    num_points_fine: int = 144  # observed points used by the articulated stage
     voxel_m: float = 0.004  # voxel grid for even sampling across views before subsampling
     num_model_points_coarse: int = 200  # template vertices used by the rigid stage
     try_axis_swap: bool = False  # also try the two largest PCA axes swapped (a compact fist); doubles stage 1
     icp_iterations: int = 8
     top_k_per_side: int = 2
     # Refine the best rigid start of every (side, preset), not only the top k per side: a
-    # little slower, and it decides handedness better (99% vs 98.5% over 200 trials).
+    # little slower, and it decides handedness better.
     best_per_preset: bool = True
-    iterations: int = 26
+    iterations: int = 22
     correspondence_every: int = 3  # nearest neighbours are refreshed every this many iterations
     robust_scale_m: float = 0.01
     robust_scale_coarse_m: float = 0.02
@@ -87,6 +87,11 @@ class FitConfig:
     lr_blend: float = 0.15
     lr_beta: float = 0.08
     num_threads: int = 1  # intra-op threads; small tensors gain little and spin badly on a busy machine
+    # Between two sides whose costs are within `ambiguous_cost_ratio`, prefer the one whose
+    # wrist-to-knuckles direction points more at the giver (the robot's base; None: off).
+    ambiguous_cost_ratio: float = 0.3
+    giver_position_W_m: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
+    giver_prior_margin: float = 0.3
     seed: int = 0
 
 
@@ -466,6 +471,14 @@ def _refine(obs_sets, cams_sets, side_idx, preset_idx, R0, t0, st: _Static, cfg:
     return data.numpy(), w.numpy(), ang, r6.detach(), t.detach(), beta.detach()
 
 
+def _towards_giver(keypoints: np.ndarray, giver: tuple[float, float, float]) -> float:
+    """Cosine between the wrist-to-middle-knuckle direction and the direction to the giver."""
+    wrist, knuckle = keypoints[0], keypoints[4]
+    a = knuckle - wrist
+    g = np.asarray(giver, float) - wrist
+    return float(a @ g / max(np.linalg.norm(a) * np.linalg.norm(g), 1e-12))
+
+
 def fit_hand(points_W_m: np.ndarray, camera_positions_W_m: np.ndarray, config: FitConfig = FitConfig()) -> FitResult:
     """Fit both sides to a hand point cloud (N, 3) seen from cameras at (C, 3); keep the better."""
     pts = np.asarray(points_W_m, dtype=np.float64)
@@ -506,26 +519,37 @@ def _fit(pts: np.ndarray, cams: np.ndarray, cfg: FitConfig) -> FitResult:
             keep.extend(ids[np.argsort(cost[ids])[: cfg.top_k_per_side]].tolist())
     keep = np.array(keep)
     data, w, ang, r6, t_fit, beta = _refine(fine_sets, cam_sets, s_idx[keep], g_idx[keep], R[keep], t[keep], st, cfg)
-    best_by_side = {}
+    def world_pose(b: int) -> tuple[Hand, HandPose, np.ndarray, np.ndarray]:
+        """Candidate b's right-frame result as its side's world pose."""
+        side = sides[int(s_idx[keep][b])]
+        with torch.no_grad():
+            r_root = rot.rotation_6d_to_matrix(r6[b : b + 1]).double()
+            r_loc = (st.axes[1:].double() @ _euler_xyz(ang[b : b + 1].double()) @ st.axes[1:].double().transpose(-1, -2))
+            theta = rot.matrix_to_axis_angle(torch.cat((r_root[:, None], r_loc), 1))[0].numpy()
+        trans = t_fit[b].double().numpy()
+        if side == Hand.LEFT:
+            theta = theta * sk.AXIS_ANGLE_MIRROR
+            trans = trans @ _M
+        theta = hand_limits.clamp_pose(theta, side)  # the penalty keeps it inside; make it exact
+        pose = HandPose(side=side, theta_rad=theta, translation_m=trans, beta=beta[b].double().numpy())
+        v, kp = get_hand_model(side).pose_hand(pose)
+        return side, pose, v, kp
+
+    best_by_side, best_index = {}, {}
     for s in range(2):
         ids = np.nonzero(s_idx[keep] == s)[0]
-        best_by_side[sides[s]] = float(data[ids].min())
+        best_index[sides[s]] = int(ids[np.argmin(data[ids])])
+        best_by_side[sides[s]] = float(data[best_index[sides[s]]])
     b = int(np.argmin(data))
-    s = int(s_idx[keep][b])
-    side = sides[s]
-
-    # Right-frame result → the side's world pose.
-    with torch.no_grad():
-        r_root = rot.rotation_6d_to_matrix(r6[b : b + 1]).double()
-        r_loc = (st.axes[1:].double() @ _euler_xyz(ang[b : b + 1].double()) @ st.axes[1:].double().transpose(-1, -2))
-        theta = rot.matrix_to_axis_angle(torch.cat((r_root[:, None], r_loc), 1))[0].numpy()
-    trans = t_fit[b].double().numpy()
-    if side == Hand.LEFT:
-        theta = theta * sk.AXIS_ANGLE_MIRROR
-        trans = trans @ _M
-    theta = hand_limits.clamp_pose(theta, side)  # the penalty keeps it inside; make it exact
-    pose = HandPose(side=side, theta_rad=theta, translation_m=trans, beta=beta[b].double().numpy())
-    v, kp = get_hand_model(side).pose_hand(pose)
+    other = best_index[Hand.LEFT] if b == best_index[Hand.RIGHT] else best_index[Hand.RIGHT]
+    side, pose, v, kp = world_pose(b)
+    if cfg.giver_position_W_m is not None and data[other] < data[b] * (1.0 + cfg.ambiguous_cost_ratio):
+        # A mirror-image fit explains the points almost as well: a flat hand fits as the
+        # other hand turned end for end. A receiver holds the hand out towards the giver
+        # (wrist to knuckles pointing at the robot), so between near-equal fits that wins.
+        side_o, pose_o, v_o, kp_o = world_pose(other)
+        if _towards_giver(kp_o, cfg.giver_position_W_m) - _towards_giver(kp, cfg.giver_position_W_m) > cfg.giver_prior_margin:
+            b, side, pose, v, kp = other, side_o, pose_o, v_o, kp_o
     return FitResult(
         side=side,
         pose=pose,

@@ -99,7 +99,13 @@ def select_handover_grasp(
 
     t1 = time.perf_counter()
     size = float(np.max(object_model.extents_m))
-    result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
+    if candidates and not pickable_candidates:
+        result = GraspSelection(
+            False, num_candidates=0, rejected=rejected,
+            reason=f"no feasible grasp: none of the {len(candidates)} grasps that fit can pick the object from the table (reach)",
+        )
+    else:
+        result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1
     placement = place_handover(imagined.frame_O, real_hand, result.grasp.X_OG) if result.feasible else None
     return HandoverGraspResult(
