@@ -15,11 +15,12 @@ from pydrake.geometry import (
     RenderCameraCore,
     RenderEngineVtkParams,
 )
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
 
+from handover.diagrams.scenario import look_at
 from handover.grasping.antipodal import GripperGeometry
 from handover.hand import get_hand_model
 from handover.imagery.prior import prior_imagined_hand
@@ -92,15 +93,8 @@ def render_entry(entry: GalleryEntry, width: int = 480, height: int = 360) -> np
             RenderCameraCore("vtk", CameraInfo(width, height, np.radians(40)), ClippingRange(0.01, 10.0), RigidTransform()),
             False,
         )
-        image = query.RenderColorImage(camera, scene_graph.world_frame_id(), _look_at(eye, centre))
+        image = query.RenderColorImage(camera, scene_graph.world_frame_id(), look_at(eye, centre).GetDeterministicValue())
         return np.array(image.data[:, :, :3])
-
-
-def _look_at(eye: np.ndarray, target: np.ndarray) -> RigidTransform:
-    z = (target - eye) / np.linalg.norm(target - eye)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    return RigidTransform(RotationMatrix(np.column_stack([x, np.cross(z, x), z])), eye)
 
 
 def write_gallery(out_dir: Path, object_ids=OBJECT_IDS, sides=("left", "right"), progress=print) -> list[Path]:

@@ -38,7 +38,7 @@ def _transform(xyz, rpy_deg) -> Transform:
     return t
 
 
-def _look_at(eye, target) -> Transform:
+def look_at(eye, target) -> Transform:
     """A camera pose (Drake's camera frame: +z forward, +x right, +y down) looking at target."""
     import numpy as np
 
@@ -61,7 +61,7 @@ class CameraConfig:
     """An RGB-D camera (a RealSense D435i on the robot) and where it is in the world."""
 
     name: str = "camera_top"
-    X_WC: Transform = field(default_factory=lambda: _look_at([0.45, 0.0, 1.25], [0.45, 0.0, 0.0]))
+    X_WC: Transform = field(default_factory=lambda: look_at([0.45, 0.0, 1.25], [0.45, 0.0, 0.0]))
     width_px: int = 640
     height_px: int = 480
     focal_length_px: float = D435I_FOCAL_LENGTH_PX
@@ -78,7 +78,7 @@ def default_cameras() -> list[CameraConfig]:
     # The paper's two D435i views: one above the workspace, one from the side.
     return [
         CameraConfig(name="camera_top"),
-        CameraConfig(name="camera_side", X_WC=_look_at([0.45, -0.95, 0.55], [0.45, 0.0, 0.1])),
+        CameraConfig(name="camera_side", X_WC=look_at([0.45, -0.95, 0.55], [0.45, 0.0, 0.1])),
     ]
 
 

@@ -214,18 +214,10 @@ def _apply_receiver(plant: MultibodyPlant, scenario: Scenario):
     wrist, elbow = hand.pose.translation_m, hand.elbow_W_m
     axis = (elbow - wrist) / np.linalg.norm(elbow - wrist)
     length = float(np.linalg.norm(elbow - wrist)) - 0.04  # starts 4 cm behind the wrist joint
-    X_W_forearm = RigidTransform(_rotation_z_to(axis), wrist + axis * (0.04 + length / 2))
+    X_W_forearm = RigidTransform(RotationMatrix.MakeFromOneVector(axis, 2), wrist + axis * (0.04 + length / 2))
     plant.RegisterCollisionGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", ProximityProperties())
     plant.RegisterVisualGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", np.array([0.25, 0.35, 0.55, 1.0]))
     return instance, hand, q_receive
-
-
-def _rotation_z_to(v: np.ndarray) -> RotationMatrix:
-    z = v / np.linalg.norm(v)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    return RotationMatrix(np.column_stack([x, np.cross(z, x), z]))
 
 
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
@@ -269,7 +261,7 @@ def object_pose_on_table(scenario: Scenario) -> RigidTransform:
     return RigidTransform(RollPitchYaw(0, 0, p.yaw_rad), [p.x_m, p.y_m, 0.0])
 
 
-def _make_arm_controller_plant(scenario: Scenario) -> MultibodyPlant:
+def _make_arm_controller_plant() -> MultibodyPlant:
     """The arm with the gripper as one lumped body: the model gravity compensation uses,
     as the UR controller compensates for its configured payload."""
     plant = MultibodyPlant(0.0)
@@ -292,7 +284,7 @@ def _apply_arm_driver(builder: DiagramBuilder, plant: MultibodyPlant, arm, scena
     )
     builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(arm))
     # The diagram must own the controller plant: InverseDynamics keeps only a pointer.
-    controller_plant = SharedPointerSystem.AddToBuilder(builder, _make_arm_controller_plant(scenario))
+    controller_plant = SharedPointerSystem.AddToBuilder(builder, _make_arm_controller_plant())
     gravity = builder.AddNamedSystem(
         "ur5e.gravity_compensation",
         InverseDynamics(controller_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),

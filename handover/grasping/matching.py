@@ -30,10 +30,8 @@ def hand_frame_from_vectors(center_m, direction, palm_normal) -> HandFrame:
 
 
 def matching_transform(imagined: HandFrame, real: HandFrame) -> np.ndarray:
-    """H (4x4) taking the imagined hand frame onto the real one."""
-    if imagined.degenerate or real.degenerate:
-        # Still a rotation (the frame code picks a fallback axis), but say so upstream.
-        pass
+    """H (4x4) taking the imagined hand frame onto the real one. A degenerate frame still
+    has a valid rotation (a fallback axis); its `degenerate` flag says so to the caller."""
     R = real.R @ imagined.R.T
     H = np.eye(4)
     H[:3, :3] = R

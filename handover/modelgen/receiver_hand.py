@@ -155,7 +155,7 @@ def build(side: Hand | str) -> tuple[str, dict[str, str]]:
         f'    <collision name="palm"><origin xyz="{_fmt(center)}"/><geometry><box size="{_fmt(size)}"/></geometry></collision>',
         "  </link>",
     ]
-    for rj in _joint_chain():
+    for rj in receiver_joints():  # parents come before children in this order
         j = rj.hand_joint
         parent_j = sk.PARENTS[j]
         # Every link frame is parallel to the palm's rest frame and sits on its joint.
@@ -220,11 +220,6 @@ def build(side: Hand | str) -> tuple[str, dict[str, str]]:
         "",
     ]
     return "\n".join(lines), meshes
-
-
-def _joint_chain() -> list[ReceiverJoint]:
-    """Joints in an order where every parent link is defined before its child."""
-    return receiver_joints()
 
 
 def write(models_dir: Path) -> list[Path]:

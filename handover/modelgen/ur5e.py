@@ -116,14 +116,6 @@ def _axis_rotation_rpy(axis: str) -> tuple[float, float, float]:
     return {"z": (0.0, 0.0, 0.0), "x": (0.0, math.pi / 2, 0.0), "y": (math.pi / 2, 0.0, 0.0)}[axis]
 
 
-def _rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
-    # URDF's rpy: R = Rz(yaw) Ry(pitch) Rx(roll).
-    pitch = math.asin(-max(-1.0, min(1.0, R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return roll, pitch, yaw
-
-
 def joint_origins() -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
     """(xyz, rpy) of each joint in its parent link frame (modified-DH form)."""
     origins = []

@@ -18,7 +18,6 @@ from pydrake.planning import RobotDiagramBuilder
 from pydrake.solvers import SnoptSolver, Solve
 
 from handover.modelgen import gripper_2fg7
-from handover.modelgen.ur5e import JOINT_LIMITS_RAD
 from handover.paths import make_parser, models_dir
 from handover.types import FingerMounting
 
@@ -68,11 +67,7 @@ class ArmModel:
             plant.RegisterCollisionGeometry(world, RigidTransform([x, y, z]), Sphere(r), f"sphere_obstacle_{k}", ProximityProperties())
         for k, (a, b, r) in enumerate(capsule_obstacles_W):
             a, b = np.asarray(a, float), np.asarray(b, float)
-            axis = (b - a) / np.linalg.norm(b - a)
-            helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-            x_axis = np.cross(helper, axis)
-            x_axis /= np.linalg.norm(x_axis)
-            X = RigidTransform(RotationMatrix(np.column_stack([x_axis, np.cross(axis, x_axis), axis])), (a + b) / 2)
+            X = RigidTransform(RotationMatrix.MakeFromOneVector(b - a, 2), (a + b) / 2)
             plant.RegisterCollisionGeometry(world, X, Capsule(r, float(np.linalg.norm(b - a))), f"capsule_obstacle_{k}", ProximityProperties())
         for k, (path, X_WM) in enumerate(obstacles):
             instance = parser.AddModels(str(path))[0]
@@ -148,7 +143,3 @@ class ArmModel:
         q_arm = result.GetSolution(q)[:6]
         err = float(np.linalg.norm(self.tcp_pose(q_arm)[:3, 3] - X.translation()))
         return IkResult(q_arm, True, err)
-
-
-def within_joint_limits(q_arm: np.ndarray) -> bool:
-    return bool(np.all(np.abs(q_arm) <= np.asarray(JOINT_LIMITS_RAD) + 1e-9))

@@ -41,6 +41,21 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     return tuple(candidates), rejected
 
 
+def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+    """From a perceived hand (HandObservation): its surface (the fitted pose's vertices)
+    and its forearm, assumed to run back from the wrist opposite the hand's direction."""
+    vertices = None
+    if observation.pose is not None:
+        from handover.hand import get_hand_model
+
+        vertices, _ = get_hand_model(observation.pose.side).pose_hand(observation.pose)
+    forearm = None
+    if observation.keypoints_W_m is not None and observation.frame is not None:
+        wrist, d = observation.keypoints_W_m[0], observation.frame.direction
+        forearm = (wrist - d * 0.04, wrist - d * 0.28)
+    return vertices, forearm
+
+
 def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 120) -> np.ndarray:
     """A sparse set of spheres over the receiving hand's surface, for collision checks."""
     idx = np.linspace(0, len(vertices_W) - 1, min(count, len(vertices_W))).astype(int)

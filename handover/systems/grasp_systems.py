@@ -10,7 +10,7 @@ from pydrake.systems.framework import LeafSystem
 
 from handover.grasping.matching import place_handover
 from handover.objects import load_object
-from handover.planning.handover_grasp import select_handover_grasp
+from handover.planning.handover_grasp import observed_hand_obstacles, select_handover_grasp
 from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
 
 
@@ -49,13 +49,10 @@ class GraspSelectionSystem(LeafSystem):
         else:
             obj = load_object(self._object_id.Eval(context))
             imagined: ImaginedHand = self._imagined.Eval(context)
-            forearm = None
-            if real.keypoints_W_m is not None:
-                wrist = real.keypoints_W_m[0]
-                forearm = (wrist - real.frame.direction * 0.04, wrist - real.frame.direction * 0.28)
+            hand_surface, forearm = observed_hand_obstacles(real)
             result = select_handover_grasp(
                 obj, imagined, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
-                real_hand_vertices_W=_observed_hand_surface(real), forearm_W=forearm,
+                real_hand_vertices_W=hand_surface, forearm_W=forearm,
                 check_reach=self._check_reach, seed=self._seed,
             ).selection
         state.get_mutable_abstract_state(self._result).set_value(result)
@@ -94,16 +91,6 @@ class HandMatchingSystem(LeafSystem):
     def _calc_H(self, context, output):
         p = self._placement(context)
         output.SetFromVector((p.H if p is not None else np.full((4, 4), np.nan)).ravel())
-
-
-def _observed_hand_surface(real: HandObservation):
-    """The perceived hand's surface (from its fitted pose) as obstacle points."""
-    if real.pose is None:
-        return None
-    from handover.hand import get_hand_model
-
-    vertices, _ = get_hand_model(real.pose.side).pose_hand(real.pose)
-    return vertices
 
 
 def _placeholder_hand() -> ImaginedHand:

@@ -25,3 +25,20 @@ class HardwareFaultError(RuntimeError):
     the time it is raised the driver has already done what it can to leave the
     device safe (for the arm: ``servoStop`` then ``stopScript``).
     """
+
+
+class DriverLifecycle:
+    """Start()/Stop() and `with` for a driver system; subclasses define Start and Stop."""
+
+    def Start(self) -> None:  # noqa: N802 (Drake's method naming)
+        """Starts the driver's background work (idempotent)."""
+
+    def Stop(self) -> None:  # noqa: N802
+        raise NotImplementedError
+
+    def __enter__(self):
+        self.Start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.Stop()

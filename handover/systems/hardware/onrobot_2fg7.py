@@ -32,7 +32,7 @@ from pydrake.systems.framework import (
     LeafSystem,
 )
 
-from handover.systems.hardware.errors import HardwareConnectionError, HardwareFaultError
+from handover.systems.hardware.errors import DriverLifecycle, HardwareConnectionError, HardwareFaultError
 
 __all__ = [
     "COMPUTE_BOX_XMLRPC_PORT",
@@ -204,7 +204,7 @@ class TwoFG7Client:
         return self._call("twofg_stop", self.t_index)
 
 
-class OnRobot2FG7Driver(LeafSystem):
+class OnRobot2FG7Driver(DriverLifecycle, LeafSystem):
     """Drake adapter over a :class:`TwoFG7Client`; same ports as the simulated gripper.
 
     Input ports:
@@ -275,13 +275,6 @@ class OnRobot2FG7Driver(LeafSystem):
 
     def Stop(self) -> None:
         self._worker.stop()
-
-    def __enter__(self) -> "OnRobot2FG7Driver":
-        self.Start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.Stop()
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
         worker = self._worker

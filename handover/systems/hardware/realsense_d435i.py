@@ -39,7 +39,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 
-from handover.systems.hardware.errors import HardwareConnectionError, HardwareFaultError
+from handover.systems.hardware.errors import DriverLifecycle, HardwareConnectionError, HardwareFaultError
 
 __all__ = [
     "CameraIntrinsics",
@@ -284,7 +284,7 @@ class RealSenseStream:
                 pass
 
 
-class RealSenseD435iCamera(LeafSystem):
+class RealSenseD435iCamera(DriverLifecycle, LeafSystem):
     """Drake adapter over a :class:`RealSenseStream`; outputs like Drake's RgbdSensor.
 
     Output ports:
@@ -338,12 +338,6 @@ class RealSenseD435iCamera(LeafSystem):
 
     def Stop(self) -> None:
         self._stream.stop()
-
-    def __enter__(self) -> "RealSenseD435iCamera":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.Stop()
 
     def _update(self, context: Context, state: State) -> EventStatus:
         self._stream.raise_if_failed()

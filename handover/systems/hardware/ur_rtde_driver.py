@@ -36,7 +36,7 @@ from pydrake.systems.framework import (
     LeafSystem,
 )
 
-from handover.systems.hardware.errors import HardwareConnectionError, HardwareFaultError
+from handover.systems.hardware.errors import DriverLifecycle, HardwareConnectionError, HardwareFaultError
 
 __all__ = [
     "UR5E_NUM_JOINTS",
@@ -378,7 +378,7 @@ class UrServoLoop:
         return value
 
 
-class UrRtdeDriver(LeafSystem):
+class UrRtdeDriver(DriverLifecycle, LeafSystem):
     """Drake adapter over a :class:`UrServoLoop`; same ports as the simulated arm.
 
     Input ports:
@@ -435,13 +435,6 @@ class UrRtdeDriver(LeafSystem):
     def Stop(self) -> None:
         """Stops the servo loop and the robot; re-raises nothing."""
         self._loop.stop()
-
-    def __enter__(self) -> "UrRtdeDriver":
-        self.Start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.Stop()
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> EventStatus:
         loop = self._loop
