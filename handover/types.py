@@ -157,6 +157,27 @@ class ImaginedHand:
 
 
 @dataclass(frozen=True)
+class Imagination:
+    """The imagery stage's answer for one task: K imagined receiving hands around the
+    object (its frame O), or why there are none.
+
+    ``hands`` are best first (least penetration, then most contact). ``side`` is the hand
+    the task text names, or the perceived hand when the text names none (``side_source``
+    says which). ``timings_s`` holds ``text``, ``contact``, ``denoise``, ``refine`` and
+    ``total`` wall times."""
+
+    ok: bool
+    task: str
+    side: Hand | None = None
+    side_source: str = ""  # "text" | "perceived"
+    grasp_type: ReceivingGraspType | None = None
+    hands: tuple[ImaginedHand, ...] = ()
+    contact_probability: np.ndarray | None = None  # (K, N) per cloud point, per sample
+    timings_s: dict = field(default_factory=dict)
+    reason: str = ""
+
+
+@dataclass(frozen=True)
 class GraspObjectiveTerms:
     """The paper's selection objective for one grasp: f = cos(v_g, v_h) - w |p_g - p_h| / L.
 

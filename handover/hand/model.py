@@ -200,9 +200,12 @@ class HandModel(torch.nn.Module):
         translation: torch.Tensor | None = None,
         beta: torch.Tensor | None = None,
         rotation: str = "axis_angle",
+        vertex_ids: torch.Tensor | None = None,
     ) -> HandOutput:
         """θ (B, 16, 3) axis-angle or (B, 16, 6) 6D (``rotation="6d"``); t (B, 3); β (B, 10).
-        Unbatched inputs are a batch of one; missing t, β are zero. Differentiable in all three."""
+        Unbatched inputs are a batch of one; missing t, β are zero. Differentiable in all three.
+        ``vertex_ids`` skins only those vertices (``vertices`` is then (B, len(ids), 3));
+        joints and keypoints are complete either way."""
         theta = torch.as_tensor(theta)
         if not theta.is_floating_point():
             theta = theta.float()
@@ -260,13 +263,22 @@ class HandModel(torch.nn.Module):
             glob_t[:, ids] = (parent_r @ rel[:, ids, :, None]).squeeze(-1) + glob_t[:, par]
 
         # LBS: A_j = [G_R | G_t − G_R J_j] maps rest positions to posed ones.
+        if vertex_ids is None:
+            skin_ids = None
+        else:
+            skin_ids = torch.cat((torch.as_tensor(vertex_ids, dtype=torch.long, device=device), self.fingertip_ids))
+            v_shaped, weights, num_v = v_shaped[:, skin_ids], weights[skin_ids], len(skin_ids)
         a_t = glob_t - (glob_r @ joints_rest[..., None]).squeeze(-1)
         a = torch.cat((glob_r, a_t[..., None]), dim=-1).reshape(batch, num_j, 12)
         per_vertex = (weights @ a).view(batch, num_v, 3, 4)
         vertices = (per_vertex[..., :3] @ v_shaped[..., None]).squeeze(-1) + per_vertex[..., 3]
         vertices = vertices + translation[:, None]
         joints = glob_t + translation[:, None]
-        keypoints = torch.cat((joints, vertices[:, self.fingertip_ids]), dim=1)
+        if skin_ids is None:
+            keypoints = torch.cat((joints, vertices[:, self.fingertip_ids]), dim=1)
+        else:
+            keypoints = torch.cat((joints, vertices[:, -5:]), dim=1)
+            vertices = vertices[:, :-5]
         return HandOutput(vertices=vertices, joints=joints, keypoints=keypoints)
 
     # --- numpy helpers ---------------------------------------------------------------------

@@ -275,3 +275,16 @@ def sample_receiving_hand(
             elbow_W_m=X_WF[:3, 3] + FOREARM_LENGTH_M * forearm_axis,
         )
     raise RuntimeError(f"no receiving hand placement found in {max_attempts} attempts")
+
+
+def nearest_receiving_type(theta, side: Hand | str) -> ReceivingGraspType:
+    """The receiving type whose finger preset is nearest to a hand pose's fingers (in
+    anatomical angles, root excluded): how a perceived hand is being held out."""
+    angles = hand_limits.theta_to_anatomical_angles(np.asarray(theta, dtype=float), side)[1:]
+    best, best_d = None, math.inf
+    for gt in ReceivingGraspType:
+        ref = hand_limits.theta_to_anatomical_angles(finger_preset(gt, side), side)[1:]
+        d = float(np.sum((angles - ref) ** 2))
+        if d < best_d:
+            best, best_d = gt, d
+    return best

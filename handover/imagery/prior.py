@@ -90,3 +90,35 @@ def prior_imagined_hand(object_model, side: Hand | str, grasp_type: ReceivingGra
         frame_O=compute_hand_frame(vertices, keypoints, side),
         source="prior",
     )
+
+
+class PriorImaginer:
+    """The receiving-pose prior behind the same interface as ``HandImaginer`` (the
+    baseline of the comparison, and what runs when no trained model is wanted). It needs
+    the cloud's object to be in the catalogue: the prior works on the object's parts."""
+
+    source = "prior"
+
+    def imagine(self, task, cloud, samples: int = 1, seed: int = 0, perceived_side=None, grasp_type=None, refine: bool = True):
+        import time
+
+        from handover.imagery.imagine import ImageryInputError, validate_cloud
+        from handover.imagery.texts import hand_in_text
+        from handover.objects import OBJECT_IDS, load_object
+        from handover.types import Imagination
+
+        t0 = time.perf_counter()
+        validate_cloud(cloud)
+        if cloud.object_id not in OBJECT_IDS:
+            raise ImageryInputError(f"the prior needs a catalogue object, got {cloud.object_id!r}; valid: {', '.join(OBJECT_IDS)}")
+        side = hand_in_text(task)
+        side_source = "text"
+        if side is None:
+            if perceived_side is None:
+                raise ImageryInputError(f"the task {task!r} names no hand (left or right) and no perceived hand was given")
+            side, side_source = Hand(perceived_side), "perceived"
+        gt = ReceivingGraspType(grasp_type) if grasp_type is not None else ReceivingGraspType.POWER
+        hand = prior_imagined_hand(load_object(cloud.object_id), side, gt)
+        total = time.perf_counter() - t0
+        return Imagination(ok=True, task=task, side=side, side_source=side_source, grasp_type=gt,
+                           hands=(hand,) * samples, timings_s={"total": total, "per_sample": total / samples})

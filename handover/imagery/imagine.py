@@ -1,0 +1,185 @@
+"""Handover configuration imagery: the task text and the object's point cloud in, imagined
+receiving hands in the object's frame out.
+
+    imaginer = HandImaginer.load()                      # the shipped weights, offline
+    result = imaginer.imagine("Pass the mug to the left hand of human", cloud, samples=4, seed=0)
+
+Pipeline (Text2HOI's, on the project's own model and data): the text is read for the hand
+(or the perceived hand is used when it names none) and embedded with MiniLM; the
+contact-map CVAE imagines where on the cloud the hand touches; the transformer denoiser
+turns noise into {t, θ} over a few DDIM steps; the refiner removes penetration and settles
+contact. Hands are returned best first.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from handover.hand import get_hand_model, compute_hand_frame
+from handover.hand import rotations as rot
+from handover.imagery.data_engine import GRASP_TYPES, SIDES
+from handover.imagery.diffusion import NoiseSchedule
+from handover.imagery.geometry import cloud_signed_distance
+from handover.imagery.networks import ContactCVAE, HandDenoiser, NetworkConfig
+from handover.imagery.refine import RefineConfig, refine_hands
+from handover.imagery.texts import embed_texts, hand_in_text
+from handover.imagery.train import default_checkpoint, object_cloud_tensor, tokens_to_hand
+from handover.types import Hand, HandPose, Imagination, ImaginedHand, ObjectPointCloud, ReceivingGraspType
+
+DEFAULT_SAMPLING_STEPS = 8
+MIN_CLOUD_POINTS = 32
+
+
+class ImageryInputError(ValueError):
+    """The task or the point cloud cannot be imagined from; the message says why."""
+
+
+def validate_cloud(cloud: ObjectPointCloud) -> None:
+    pts = np.asarray(cloud.points_O_m)
+    nrm = np.asarray(cloud.normals_O)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise ImageryInputError(f"the object's point cloud is empty or not (N, 3): shape {pts.shape}; give at least {MIN_CLOUD_POINTS} points")
+    if len(pts) < MIN_CLOUD_POINTS:
+        raise ImageryInputError(f"the object's point cloud has {len(pts)} points; at least {MIN_CLOUD_POINTS} are needed")
+    if not np.isfinite(pts).all():
+        raise ImageryInputError(f"the object's point cloud has {int((~np.isfinite(pts)).any(axis=1).sum())} points with NaN or inf coordinates")
+    if nrm.shape != pts.shape or not np.isfinite(nrm).all():
+        raise ImageryInputError("the object's point cloud needs one finite outward normal per point (normals_O, (N, 3))")
+
+
+class HandImaginer:
+    """The trained CVAE and denoiser with their sampler and refiner (CPU, float32)."""
+
+    def __init__(self, checkpoint: dict, path: Path | None = None, sampling_steps: int = DEFAULT_SAMPLING_STEPS,
+                 refine: RefineConfig = RefineConfig()):
+        net_cfg = NetworkConfig(**checkpoint["train_config"]["network"])
+        self.train_config = checkpoint["train_config"]
+        self.trained_objects = tuple(checkpoint["trained_objects"])
+        self.cvae = ContactCVAE(net_cfg)
+        self.cvae.load_state_dict({k: v.float() for k, v in checkpoint["cvae"].items()})
+        self.denoiser = HandDenoiser(net_cfg)
+        self.denoiser.load_state_dict({k: v.float() for k, v in checkpoint["denoiser"].items()})
+        self.cvae.eval()
+        self.denoiser.eval()
+        self.schedule = NoiseSchedule(self.train_config["diffusion_steps"])
+        self.cloud_points = int(self.train_config["cloud_points"])
+        self.object_tokens = net_cfg.object_tokens
+        self.sampling_steps = sampling_steps
+        self.refine_config = refine
+        self.path = path
+
+    @classmethod
+    def load(cls, path: Path | str | None = None, **kwargs) -> "HandImaginer":
+        """The shipped weights (``models/imagery/imagery.pt``) or another checkpoint; no network."""
+        p = Path(path) if path else default_checkpoint()
+        if not p.is_file():
+            raise FileNotFoundError(f"no imagery checkpoint at {p}; train one with: python -m handover.imagery.train --out {p}")
+        ckpt = torch.load(p, map_location="cpu", weights_only=False)
+        return cls(ckpt, p, **kwargs)
+
+    # ------------------------------------------------------------------------------
+
+    def resolve_side(self, task: str, perceived_side: Hand | str | None) -> tuple[Hand, str]:
+        side = hand_in_text(task)
+        if side is not None:
+            return side, "text"
+        if perceived_side is not None:
+            return Hand(perceived_side), "perceived"
+        raise ImageryInputError(
+            f"the task {task!r} names no hand (left or right) and no perceived hand was given; "
+            "say which hand, e.g. 'Pass the scissors to the left hand of human'"
+        )
+
+    @torch.no_grad()
+    def imagine(
+        self,
+        task: str,
+        cloud: ObjectPointCloud,
+        samples: int = 1,
+        seed: int = 0,
+        perceived_side: Hand | str | None = None,
+        grasp_type: ReceivingGraspType | str | None = None,
+        refine: bool = True,
+    ) -> Imagination:
+        """K imagined hands for ``task`` around ``cloud`` (object frame). ``grasp_type``
+        is the receiving type to imagine (the perceived hand's, when known); without one
+        the samples cycle through the three types."""
+        t_start = time.perf_counter()
+        if not isinstance(samples, int) or samples < 1:
+            raise ImageryInputError(f"samples must be a positive integer, got {samples!r}")
+        validate_cloud(cloud)
+        side, side_source = self.resolve_side(task, perceived_side)
+        gen = torch.Generator().manual_seed(int(seed))
+        rng = np.random.default_rng(seed)
+
+        n = len(cloud.points_O_m)
+        pick = rng.choice(n, self.cloud_points, replace=n < self.cloud_points)
+        pts, nrm = np.asarray(cloud.points_O_m)[pick], np.asarray(cloud.normals_O)[pick]
+        x, centroid = object_cloud_tensor(pts, nrm)
+        k = samples
+        if grasp_type is None:
+            types = [GRASP_TYPES[(i + seed) % 3] for i in range(k)]
+        else:
+            types = [ReceivingGraspType(grasp_type)] * k
+        t0 = time.perf_counter()
+        text = torch.as_tensor(embed_texts([task]))[0].expand(k, -1)
+        t_text = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        cloud_b = x[None].expand(k, -1, -1)
+        side_b = torch.full((k,), SIDES.index(side), dtype=torch.long)
+        grasp_b = torch.as_tensor([GRASP_TYPES.index(g) for g in types], dtype=torch.long)
+        contact = self.cvae.sample(cloud_b, text, side_b, grasp_b, generator=gen)
+        point_index = torch.stack([torch.randperm(self.cloud_points, generator=gen)[: self.object_tokens] for _ in range(k)])
+        obj_tokens = self.denoiser.encode_object(cloud_b, contact, point_index)
+        t_contact = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        x0 = self.schedule.ddim_sample(
+            lambda xt, tb: self.denoiser(xt, tb, text, side_b, grasp_b, obj_tokens),
+            (k, 17, 6), self.sampling_steps, generator=gen,
+        )
+        theta6d, trans = tokens_to_hand(x0, torch.as_tensor(centroid, dtype=torch.float32))
+        theta = rot.rotation_6d_to_axis_angle(theta6d.double()).numpy()
+        trans = trans.double().numpy()
+        t_denoise = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        contact_np = contact.numpy()
+        if refine:
+            with torch.enable_grad():
+                theta, trans = refine_hands(side, theta, trans, pts, nrm, contact_np, self.refine_config)
+        else:
+            from handover.hand import clamp_pose
+
+            theta = np.stack([clamp_pose(th, side) for th in theta])
+        t_refine = time.perf_counter() - t0
+
+        model = get_hand_model(side)
+        hands, scores = [], []
+        for i in range(k):
+            pose = HandPose(side=side, theta_rad=theta[i], translation_m=trans[i])
+            verts, kps = model.pose_hand(pose)
+            sd, _ = cloud_signed_distance(torch.as_tensor(verts[None], dtype=torch.float32),
+                                          torch.as_tensor(pts, dtype=torch.float32), torch.as_tensor(nrm, dtype=torch.float32))
+            sd = sd[0].numpy()
+            scores.append((max(0.0, -float(sd.min())), -int((np.abs(sd) < 0.005).sum())))
+            hands.append(ImaginedHand(side=side, pose_O=pose, vertices_O_m=verts, keypoints_O_m=kps,
+                                      frame_O=compute_hand_frame(verts, kps, side), source="diffusion"))
+        order = sorted(range(k), key=lambda i: (round(scores[i][0], 3), scores[i][1]))
+        total = time.perf_counter() - t_start
+        return Imagination(
+            ok=True,
+            task=task,
+            side=side,
+            side_source=side_source,
+            grasp_type=types[0] if grasp_type is not None else None,
+            hands=tuple(hands[i] for i in order),
+            contact_probability=contact_np[order],
+            timings_s={"text": t_text, "contact": t_contact, "denoise": t_denoise, "refine": t_refine, "total": total,
+                       "per_sample": total / k},
+        )

@@ -1,0 +1,69 @@
+"""The imagery stage as a LeafSystem: a thin adapter over ``handover.imagery``.
+
+Inputs: ``request`` (1: a sequence number; imagination reruns only when it changes),
+``task`` (str, the intent stage's sentence), ``object_cloud`` (ObjectPointCloud, object
+frame), ``real_hand`` (HandObservation: its side is the fallback when the task names no
+hand, and its finger pose says which receiving type to imagine).
+Outputs, from state: ``imagination`` (Imagination: all samples, timings, or the reason it
+failed) and ``imagined_hand`` (ImaginedHand: the best sample, in the object frame).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from handover.hand import nearest_receiving_type
+from handover.imagery.imagine import ImageryInputError
+from handover.types import HandObservation, Imagination, ObjectPointCloud
+
+
+def _empty_cloud() -> ObjectPointCloud:
+    return ObjectPointCloud("", np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=np.int64), (), np.zeros(0, dtype=bool))
+
+
+class ImaginationSystem(LeafSystem):
+    def __init__(self, imaginer=None, *, samples: int = 4, seed: int = 0, period_s: float = 0.05):
+        """``imaginer``: anything with ``imagine(task, cloud, samples, seed, perceived_side,
+        grasp_type) -> Imagination`` — the shipped diffusion model (default), the
+        ``PriorImaginer`` baseline, or a user's own (e.g. Text2HOI with MANO)."""
+        super().__init__()
+        if imaginer is None:
+            from handover.imagery.imagine import HandImaginer
+
+            imaginer = HandImaginer.load()
+        self._imaginer = imaginer
+        self._samples = samples
+        self._seed = seed
+        self._request = self.DeclareVectorInputPort("request", 1)
+        self._task = self.DeclareAbstractInputPort("task", AbstractValue.Make(""))
+        self._cloud = self.DeclareAbstractInputPort("object_cloud", AbstractValue.Make(_empty_cloud()))
+        self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
+        from handover.systems.grasp_systems import _placeholder_hand
+
+        self._placeholder = _placeholder_hand()
+        self._result = self.DeclareAbstractState(AbstractValue.Make(Imagination(False, "", reason="no request yet")))
+        self._best = self.DeclareAbstractState(AbstractValue.Make(self._placeholder))
+        self._seen = self.DeclareDiscreteState([-1.0])
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+        self.DeclareStateOutputPort("imagination", self._result)
+        self.DeclareStateOutputPort("imagined_hand", self._best)
+
+    def _update(self, context, state):
+        seq = self._request.Eval(context)[0]
+        if seq == context.get_discrete_state(self._seen).GetAtIndex(0):
+            return
+        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+        task = self._task.Eval(context)
+        real: HandObservation = self._real.Eval(context)
+        perceived_side = real.side if real.found else None
+        grasp_type = nearest_receiving_type(real.pose.theta_rad, real.pose.side) if real.found and real.pose is not None else None
+        try:
+            result = self._imaginer.imagine(task, self._cloud.Eval(context), samples=self._samples,
+                                            seed=self._seed + int(seq), perceived_side=perceived_side, grasp_type=grasp_type)
+        except ImageryInputError as e:
+            result = Imagination(False, task, reason=str(e))
+        state.get_mutable_abstract_state(self._result).set_value(result)
+        state.get_mutable_abstract_state(self._best).set_value(result.hands[0] if result.ok and result.hands else self._placeholder)
