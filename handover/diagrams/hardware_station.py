@@ -35,6 +35,7 @@ def make_hardware_station(scenario: Scenario, clients) -> Diagram:
     arm = builder.AddNamedSystem("ur5e.driver", UrRtdeDriver(loop))
     builder.ExportInput(arm.GetInputPort("position"), "ur5e.position")
     builder.ExportOutput(arm.GetOutputPort("state_estimated"), "ur5e.state_estimated")
+    builder.ExportOutput(arm.GetOutputPort("tcp_wrench_measured"), "ur5e.tcp_wrench_measured")
 
     client = TwoFG7Client(
         hw.gripper_ip,

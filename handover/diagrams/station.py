@@ -5,6 +5,7 @@ Exported ports, identical in both modes (names are `instance.port`):
            gripper.position         commanded width between the fingertips (1, m)
            gripper.force_limit      grip force limit (1, N; the 2FG7 takes 20-140 N)
   outputs  ur5e.state_estimated     [q (6, rad), v (6, rad/s)]
+           ur5e.tcp_wrench_measured [F (3, N), T (3, N m)] the tool exerts on the flange, world frame
            gripper.state_measured   [width (m), width rate (m/s)]
            <camera>.color_image     ImageRgba8U, 640x480
            <camera>.depth_image     ImageDepth32F (m), aligned to the colour image
@@ -63,7 +64,7 @@ ARM = "ur5e"
 GRIPPER = "gripper"
 RENDERER = "vtk"
 STATION_PORTS_IN = ("ur5e.position", "gripper.position", "gripper.force_limit")
-STATION_PORTS_OUT = ("ur5e.state_estimated", "gripper.state_measured")
+STATION_PORTS_OUT = ("ur5e.state_estimated", "ur5e.tcp_wrench_measured", "gripper.state_measured")
 CAMERA_PORTS = ("color_image", "depth_image", "point_cloud")
 
 
@@ -293,6 +294,14 @@ def _apply_arm_driver(builder: DiagramBuilder, plant: MultibodyPlant, arm, scena
     builder.Connect(gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(arm))
     builder.ExportInput(interpolator.get_input_port(), "ur5e.position")
     builder.ExportOutput(plant.get_state_output_port(arm), "ur5e.state_estimated")
+    from handover.systems.sim_wrench import FlangeWrenchSensor
+
+    weld = next(plant.get_joint(j) for j in plant.GetJointIndices(plant.GetModelInstanceByName(GRIPPER))
+                if plant.get_joint(j).child_body().name() == "gripper_base")
+    sensor = builder.AddNamedSystem("ur5e.wrench_sensor", FlangeWrenchSensor(plant, weld))
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+    builder.ExportOutput(sensor.get_output_port(), "ur5e.tcp_wrench_measured")
 
 
 def _apply_gripper_driver(builder: DiagramBuilder, plant: MultibodyPlant, gripper, scenario: Scenario) -> None:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, ProximityProperties, Sphere
+from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, GeometrySet, ProximityProperties, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.planning import RobotDiagramBuilder
@@ -47,11 +47,14 @@ class ArmModel:
         obstacles: tuple[tuple[str, np.ndarray], ...] = (),
         sphere_obstacles_W: np.ndarray | None = None,
         capsule_obstacles_W: tuple[tuple[np.ndarray, np.ndarray, float], ...] = (),
+        attached_object: tuple[str, np.ndarray] | None = None,
     ):
         """`obstacles`: (SDF or URDF path, X_W_model) pairs welded into the world, e.g. the
         object still lying on the table, which the arm must not sweep through.
         `sphere_obstacles_W` (N, 4): centres and radii, e.g. the receiving hand's surface;
-        `capsule_obstacles_W`: (end A, end B, radius), e.g. the receiver's forearm."""
+        `capsule_obstacles_W`: (end A, end B, radius), e.g. the receiver's forearm;
+        `attached_object`: (SDF path, X_GO), an object held at the TCP: it moves with the
+        gripper and must clear the world too (its contact with the fingers is filtered)."""
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = make_parser(plant)
@@ -74,7 +77,21 @@ class ArmModel:
             plant.RenameModelInstance(instance, f"obstacle_{k}")
             body = plant.get_body(plant.GetBodyIndices(instance)[0])  # the model's (single) base body
             plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(np.asarray(X_WM)))
+        held_body = None
+        if attached_object is not None:
+            path, X_GO = attached_object
+            instance = parser.AddModels(str(path))[0]
+            plant.RenameModelInstance(instance, "attached_object")
+            held_body = plant.get_body(plant.GetBodyIndices(instance)[0])
+            plant.WeldFrames(plant.GetFrameByName("tcp", self.gripper), held_body.body_frame(), RigidTransform(np.asarray(X_GO)))
         plant.Finalize()
+        self._filter_neighbouring_links(plant, builder.scene_graph())
+        if held_body is not None:
+            gripper_geometries = [g for b in plant.GetBodyIndices(self.gripper)
+                                  for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
+            builder.scene_graph().collision_filter_manager().Apply(
+                CollisionFilterDeclaration().ExcludeBetween(
+                    GeometrySet(gripper_geometries), GeometrySet(plant.GetCollisionGeometriesForBody(held_body))))
         self.plant = plant
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
@@ -86,6 +103,22 @@ class ArmModel:
         upper = plant.GetPositionUpperLimits().copy()
         self.q_lower, self.q_upper = lower, upper
         self._finger_open = np.zeros(2)
+
+    def _filter_neighbouring_links(self, plant, scene_graph) -> None:
+        """Links two joints apart sit a centimetre from each other by design (the base
+        and the upper arm, the wrists, the gripper's own parts); Drake filters only
+        parent-child pairs, and these would pin every clearance constraint."""
+        def geometries(names, instance):
+            return [g for n in names for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(n, instance))]
+
+        groups = [
+            geometries(("base_link", "shoulder_link", "upper_arm_link"), self.arm),
+            geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm)
+            + [g for b in plant.GetBodyIndices(self.gripper) for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))],
+        ]
+        manager = scene_graph.collision_filter_manager()
+        for group in groups:
+            manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(group)))
 
     # Positions of the full plant are [arm (6), fingers (2)]; fingers stay open here.
     def _full_q(self, q_arm: np.ndarray) -> np.ndarray:
@@ -143,3 +176,12 @@ class ArmModel:
         q_arm = result.GetSolution(q)[:6]
         err = float(np.linalg.norm(self.tcp_pose(q_arm)[:3, 3] - X.translation()))
         return IkResult(q_arm, True, err)
+
+    def closest_pairs(self, q_arm: np.ndarray, count: int = 3) -> list[tuple[str, str, float]]:
+        """The ``count`` closest (geometry, geometry, distance) pairs at q: what a failed
+        clearance check ran into."""
+        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
+        inspector = query.inspector()
+        pairs = sorted(query.ComputeSignedDistancePairwiseClosestPoints(0.5), key=lambda p: p.distance)[:count]
+        return [(inspector.GetName(p.id_A), inspector.GetName(p.id_B), float(p.distance)) for p in pairs]

@@ -75,6 +75,9 @@ class FakeRtdeReceive:
     def getActualQd(self):
         return [0.01] * 6
 
+    def getActualTCPForce(self):
+        return [0.0, 0.0, -11.8, 0.0, 0.0, 0.0]  # the 2FG7's weight, uncompensated
+
 
 class FakeComputeBox:
     """The Compute Box XML-RPC proxy for one 2FG7 (mm, N, %)."""

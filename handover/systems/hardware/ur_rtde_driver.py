@@ -215,6 +215,7 @@ class UrServoLoop:
         self._target_time = time.monotonic()
         self._q = q0
         self._v = v0
+        self._wrench = self._read_wrench()
         self._state_time = time.monotonic()
         self._cycles = 0
         self._error: Optional[BaseException] = None
@@ -310,6 +311,22 @@ class UrServoLoop:
         with self._lock:
             return self._q.copy(), self._v.copy()
 
+    def get_wrench(self) -> np.ndarray:
+        """The latest TCP wrench [Fx, Fy, Fz, Tx, Ty, Tz] in the base frame (NaN when the
+        receive interface offers none)."""
+        with self._lock:
+            return self._wrench.copy()
+
+    def _read_wrench(self) -> np.ndarray:
+        # The e-series' built-in force/torque sensor (ur_rtde getActualTCPForce).
+        fn = getattr(self._rtde_r, "getActualTCPForce", None)
+        if fn is None:
+            return np.full(6, np.nan)
+        w = np.asarray(fn(), dtype=float).reshape(-1)
+        if w.shape != (6,):
+            raise RuntimeError(f"getActualTCPForce() returned {w.shape[0]} values, expected 6")
+        return w
+
     # ---- the loop --------------------------------------------------------
 
     def _run(self) -> None:
@@ -336,8 +353,9 @@ class UrServoLoop:
                     raise RuntimeError("servoJ was refused by the controller")
                 q = self._read_vector(rtde_r.getActualQ, "getActualQ")
                 v = self._read_vector(rtde_r.getActualQd, "getActualQd")
+                w = self._read_wrench()
                 with self._lock:
-                    self._q, self._v = q, v
+                    self._q, self._v, self._wrench = q, v, w
                     self._state_time = time.monotonic()
                     self._cycles += 1
                 if has_period:
@@ -385,6 +403,7 @@ class UrRtdeDriver(DriverLifecycle, LeafSystem):
         position: 6 commanded joint positions (rad).
     Output ports:
         state_estimated: 12 values, measured q (rad) then v (rad/s).
+        tcp_wrench_measured: 6 values, the TCP wrench (N, N m) in the base frame.
 
     A periodic discrete update (``period_s``) sends ``position`` to the loop
     and copies the loop's latest measurement into discrete state; the same
@@ -416,6 +435,8 @@ class UrRtdeDriver(DriverLifecycle, LeafSystem):
         self._position_port = self.DeclareVectorInputPort("position", UR5E_NUM_JOINTS)
         self._state_index = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, v0])))
         self.DeclareStateOutputPort("state_estimated", self._state_index)
+        self._wrench_index = self.DeclareDiscreteState(BasicVector(loop.get_wrench()))
+        self.DeclareStateOutputPort("tcp_wrench_measured", self._wrench_index)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)
@@ -447,4 +468,5 @@ class UrRtdeDriver(DriverLifecycle, LeafSystem):
         loop.set_target(q_desired)
         q, v = loop.get_state()
         discrete_state.set_value(self._state_index, np.concatenate([q, v]))
+        discrete_state.set_value(self._wrench_index, loop.get_wrench())
         return EventStatus.Succeeded()

@@ -1,0 +1,203 @@
+"""The handover's motion: from the current joints to the object on the table, up, over to
+the matched handover pose (the last stretch along the gripper's axis, slowly, away from
+the hand), and after the release back along that axis and home.
+
+Plain planning code over ``ArmModel`` and ``trajectory``: the delivery is planned whole
+before the robot moves (a failure leaves the robot where it is, with the reason); the
+retreat is planned at the same time, so the release is followed at once by a known-safe
+motion.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+
+from handover.planning.arm_model import ArmModel
+from handover.planning.handover_grasp import hand_obstacle_spheres
+from handover.planning.trajectory import (
+    MotionLimits,
+    PlanningError,
+    Segment,
+    concatenate,
+    hold_segment,
+    limit_speed_near,
+    max_tcp_speed_near,
+    plan_straight,
+    plan_transit,
+)
+
+
+@dataclass(frozen=True)
+class HandoverMotionConfig:
+    pregrasp_distance_m: float = 0.08
+    lift_height_m: float = 0.08
+    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach, along the gripper's axis
+    retreat_distance_m: float = 0.10
+    pick_approach_speed_m_s: float = 0.30  # far from the person
+    close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
+    limits: MotionLimits = field(default_factory=MotionLimits)
+
+
+@dataclass
+class HandoverMotionPlan:
+    """``delivery``: from the start to rest at the handover pose (gripper closing during
+    the ``close`` span); ``retreat``: from the handover pose back home."""
+
+    delivery: PiecewisePolynomial
+    delivery_spans: list[tuple[str, float, float]]
+    retreat: PiecewisePolynomial
+    retreat_spans: list[tuple[str, float, float]]
+    t_close_start_s: float
+    t_close_end_s: float
+    q_handover: np.ndarray
+    X_WG_handover: np.ndarray
+    planning_s: dict
+    min_clearance_m: float
+    max_tcp_speed_near_hand_m_s: float
+
+    @property
+    def delivery_s(self) -> float:
+        return float(self.delivery.end_time())
+
+    @property
+    def retreat_s(self) -> float:
+        return float(self.retreat.end_time())
+
+
+def _backed_off(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
+    X = np.array(X_WG, float)
+    X[:3, 3] -= X[:3, 2] * distance_m  # back along the approach axis z_G
+    return X
+
+
+def _waypoints(arm: ArmModel, poses, q_seed, raise_m: float = 0.15) -> list[np.ndarray]:
+    """IK waypoints ``raise_m`` above each pose (same orientation): detours over obstacles."""
+    out = []
+    for X in poses:
+        Xr = np.array(X, float)
+        Xr[2, 3] += raise_m
+        r = arm.solve_ik(Xr, q_seed, min_distance_m=0.02)
+        if r.success:
+            out.append(r.q)
+    return out
+
+
+def plan_handover_motion(
+    *,
+    mounting,
+    q_start: np.ndarray,
+    q_home: np.ndarray,
+    object_model,
+    X_WO_table: np.ndarray,
+    X_OG: np.ndarray,
+    X_WG_handover: np.ndarray,
+    hand_vertices_W: np.ndarray | None,
+    forearm_W: tuple[np.ndarray, np.ndarray] | None,
+    hand_center_W: np.ndarray,
+    table_size_m=(1.4, 1.2, 0.05),
+    table_center_xy_m=(0.35, 0.0),
+    q_handover_seed: np.ndarray | None = None,
+    config: HandoverMotionConfig = HandoverMotionConfig(),
+) -> HandoverMotionPlan:
+    """Raises ``PlanningError`` (segment and reason) when any part cannot be planned."""
+    t_all = time.perf_counter()
+    lim = config.limits
+    spheres = None if hand_vertices_W is None else hand_obstacle_spheres(hand_vertices_W)
+    capsules = () if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),)
+    common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m,
+                  sphere_obstacles_W=spheres, capsule_obstacles_W=capsules)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    # The world as the robot meets it: the object on the table; then carrying it.
+    arm_free = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
+    arm_carry = ArmModel(mounting, attached_object=(object_model.sdf_path, np.linalg.inv(X_OG)), **common)
+    arm_empty = ArmModel(mounting, **common)
+    timings["models"] = time.perf_counter() - t0
+
+    X_WG_grasp = X_WO_table @ X_OG
+    X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
+    X_lift = X_WG_grasp.copy()
+    X_lift[2, 3] += config.lift_height_m
+    X_retreat = _backed_off(X_WG_handover, config.retreat_distance_m)
+
+    t0 = time.perf_counter()
+    ik = {}
+    for name, arm, X, seed, clearance in (
+        ("pre-grasp", arm_free, X_pre, q_start, lim.min_clearance_m),
+        ("handover", arm_empty, X_WG_handover, q_handover_seed if q_handover_seed is not None else q_start, 0.005),
+    ):
+        r = arm.solve_ik(X, seed, min_distance_m=clearance)
+        if not r.success:
+            raise PlanningError(name, f"no collision-free IK ({r.reason})")
+        ik[name] = r.q
+    timings["ik"] = time.perf_counter() - t0
+
+    segments: list[Segment] = []
+    t0 = time.perf_counter()
+    hover = _waypoints(arm_free, [X_pre], ik["pre-grasp"])
+    segments.append(plan_transit(arm_free, "to pre-grasp", q_start, ik["pre-grasp"], lim, via_candidates=(None, *hover)))
+    timings["to_pregrasp"] = time.perf_counter() - t0
+    approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp, lim,
+                             tcp_speed_m_s=config.pick_approach_speed_m_s, check=False, min_distance_m=None)
+    segments.append(approach)
+    q_grasp = approach.trajectory.value(approach.trajectory.end_time()).ravel()
+    segments.append(hold_segment("close", q_grasp, config.close_s))
+    lift = plan_straight(arm_carry, "lift", q_grasp, X_lift, lim, tcp_speed_m_s=config.pick_approach_speed_m_s,
+                         check=False, min_distance_m=None)
+    segments.append(lift)
+    q_lift = lift.trajectory.value(lift.trajectory.end_time()).ravel()
+    # The pre-handover pose: backed off along the gripper's axis until the carried object
+    # clears the hand (IK from the handover solution, so the same arm branch).
+    r = None
+    for distance in config.prehandover_distances_m:
+        X_prehand = _backed_off(X_WG_handover, distance)
+        r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
+        if r.success:
+            break
+    if r is None or not r.success:
+        raise PlanningError("pre-handover", "no pose backed off along the gripper's axis "
+                            f"({', '.join(f'{d * 100:.0f}' for d in config.prehandover_distances_m)} cm) "
+                            "where the carried object clears the hand")
+    t0 = time.perf_counter()
+    mid = np.array(X_prehand)
+    mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
+    mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
+    carry_via = _waypoints(arm_carry, [mid, X_lift], r.q)
+    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, lim, via_candidates=(None, *carry_via))
+    timings["carry"] = time.perf_counter() - t0
+    segments.append(carry)
+    # Into the hand: the object enters the receiver's grasp, so only the robot itself is
+    # checked against the hand (arm_empty).
+    final = plan_straight(arm_empty, "approach the hand", r.q, X_WG_handover, lim,
+                          tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
+    segments.append(final)
+    segments = [limit_speed_near(arm_carry if s.name in ("lift", "carry to the person") else arm_empty, s, hand_center_W, lim)
+                if s.name != "close" else s for s in segments]
+    delivery, spans = concatenate(segments)
+    q_handover = final.trajectory.value(final.trajectory.end_time()).ravel()
+
+    t0 = time.perf_counter()
+    back = plan_straight(arm_empty, "retreat from the hand", q_handover, X_retreat, lim,
+                         tcp_speed_m_s=lim.near_hand_tcp_speed_m_s, min_distance_m=0.003)
+    q_back = back.trajectory.value(back.trajectory.end_time()).ravel()
+    home = plan_transit(arm_empty, "return home", q_back, q_home, lim)
+    home = limit_speed_near(arm_empty, home, hand_center_W, lim)
+    timings["retreat"] = time.perf_counter() - t0
+    back = limit_speed_near(arm_empty, back, hand_center_W, lim)
+    retreat, retreat_spans = concatenate([back, home])
+
+    close = next(s for s in spans if s[0] == "close")
+    near_speed = max(max_tcp_speed_near(arm_carry, delivery, hand_center_W, lim),
+                     max_tcp_speed_near(arm_empty, retreat, hand_center_W, lim))
+    clearances = [s.min_clearance_m for s in segments + [back, home] if np.isfinite(s.min_clearance_m)]
+    timings["total"] = time.perf_counter() - t_all
+    return HandoverMotionPlan(
+        delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,
+        t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=np.asarray(X_WG_handover),
+        planning_s=timings, min_clearance_m=min(clearances) if clearances else float("nan"),
+        max_tcp_speed_near_hand_m_s=near_speed,
+    )

@@ -1,0 +1,290 @@
+"""Joint trajectories for the UR5e: Drake's KinematicTrajectoryOptimization for free
+transits, inverse kinematics along straight lines for approaches, and a retiming that
+keeps the tool centre point slow near the person.
+
+Every segment is checked densely after solving (joint limits, clearance to the world) and
+a failure raises ``PlanningError`` naming the segment and why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
+from pydrake.planning import KinematicTrajectoryOptimization
+from pydrake.solvers import SnoptSolver
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
+
+from handover.modelgen.ur5e import JOINT_VELOCITY_LIMIT_RAD_S
+from handover.planning.arm_model import ArmModel
+
+
+class PlanningError(RuntimeError):
+    """No acceptable trajectory for a segment; ``segment`` names it, the message says why."""
+
+    def __init__(self, segment: str, reason: str):
+        super().__init__(f"{segment}: {reason}")
+        self.segment = segment
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Limits the planner keeps to. Joint speed: the UR5e's 180 deg/s on every joint
+    (Universal Robots, UR5e technical specifications) scaled to a collaborative share;
+    acceleration: a comfortable value for a co-worker. Near the person: ISO/TS 15066's
+    speed-and-separation idea with the common 0.25 m/s reduced speed within 0.3 m."""
+
+    velocity_share: float = 0.6
+    acceleration_rad_s2: float = 6.0
+    near_hand_tcp_speed_m_s: float = 0.25
+    near_hand_radius_m: float = 0.30
+    min_clearance_m: float = 0.01
+    check_clearance_m: float = 0.004  # the dense check after solving tolerates a little less
+    approach_tcp_speed_m_s: float = 0.20
+
+    @property
+    def velocity_rad_s(self) -> np.ndarray:
+        return self.velocity_share * np.asarray(JOINT_VELOCITY_LIMIT_RAD_S)
+
+
+@dataclass
+class Segment:
+    name: str
+    trajectory: PiecewisePolynomial  # arm joints (6) over [0, duration]
+    solve_s: float = 0.0
+    min_clearance_m: float = math.inf
+    max_tcp_speed_near_hand_m_s: float = 0.0
+    notes: dict = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.trajectory.end_time() - self.trajectory.start_time())
+
+
+def _full(arm: ArmModel, q_arm: np.ndarray) -> np.ndarray:
+    return arm._full_q(q_arm)
+
+
+def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    t0, t1 = traj.start_time(), traj.end_time()
+    n = max(2, int(math.ceil((t1 - t0) / dt)) + 1)
+    ts = np.linspace(t0, t1, n)
+    return ts, np.column_stack([traj.value(t).ravel()[:6] for t in ts])
+
+
+def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, *, skip_clearance_near_ends_s: float = 0.0) -> float:
+    """Dense check: joint limits and clearance; returns the smallest clearance (m)."""
+    ts, qs = dense_samples(traj)
+    lo, hi = arm.q_lower[:6], arm.q_upper[:6]
+    if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
+        raise PlanningError(name, "joint limits exceeded")
+    t0, t1 = ts[0], ts[-1]
+    clear = math.inf
+    for t, q in zip(ts, qs.T):
+        if t - t0 < skip_clearance_near_ends_s or t1 - t < skip_clearance_near_ends_s:
+            continue
+        clear = min(clear, arm.min_distance_m(q))
+    if clear < limits.check_clearance_m:
+        raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
+                                  f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
+    return clear
+
+
+def plan_transit(
+    arm: ArmModel,
+    name: str,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    limits: MotionLimits = MotionLimits(),
+    *,
+    via_candidates: tuple = (None,),
+    num_control_points: int = 10,
+    collision_samples: tuple[int, ...] = (20, 40),
+    max_duration_s: float = 6.0,
+) -> Segment:
+    """A collision-free, short transit from rest to rest (KTO + SNOPT). Seeds, in turn:
+    the straight joint path, then one through each IK waypoint of ``via_candidates``;
+    collision constraints at ``collision_samples`` path points, more when the dense check
+    after solving finds the sparse ones missed something."""
+    t0 = time.perf_counter()
+    for label, q in (("start", q_start), ("goal", q_goal)):
+        d = arm.min_distance_m(q)
+        if d < limits.min_clearance_m:
+            a, b, dist = arm.closest_pairs(q, 1)[0]
+            raise PlanningError(name, f"the {label} configuration is only {dist * 1000:.1f} mm from the world "
+                                      f"({a} and {b}; needs {limits.min_clearance_m * 1000:.0f} mm)")
+    failures = []
+    for q_via in via_candidates:
+        warm = None
+        for samples in collision_samples:
+            try:
+                traj, warm = _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, samples, max_duration_s, warm)
+            except _SolveFailed as e:
+                failures.append(str(e))
+                break
+            try:
+                clear = check_segment(arm, name, traj, limits)
+            except PlanningError as e:
+                failures.append(e.reason)
+                continue
+            seg = Segment(name, traj, time.perf_counter() - t0, clear)
+            seg.notes = {"attempts": len(failures) + 1}
+            return seg
+    raise PlanningError(name, "no collision-free trajectory: " + "; ".join(dict.fromkeys(failures)))
+
+
+class _SolveFailed(RuntimeError):
+    pass
+
+
+def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, collision_samples, max_duration_s, warm):
+    q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
+    plant = arm.plant
+    n = plant.num_positions()
+    trajopt = KinematicTrajectoryOptimization(n, num_control_points, spline_order=4, duration=2.0)
+    prog = trajopt.get_mutable_prog()
+    trajopt.AddDurationCost(1.0)
+    trajopt.AddPathLengthCost(0.5)
+    lo, hi = arm.q_lower.copy(), arm.q_upper.copy()
+    lo[6:] = hi[6:] = arm._finger_open
+    trajopt.AddPositionBounds(lo, hi)
+    vmax = np.concatenate([limits.velocity_rad_s, np.full(n - 6, 1e-3)])
+    trajopt.AddVelocityBounds(-vmax, vmax)
+    amax = np.full(n, limits.acceleration_rad_s2)
+    trajopt.AddAccelerationBounds(-amax, amax)
+    trajopt.AddDurationConstraint(0.2, max_duration_s)
+    qs, qg = _full(arm, q_start), _full(arm, q_goal)
+    trajopt.AddPathPositionConstraint(qs, qs, 0.0)
+    trajopt.AddPathPositionConstraint(qg, qg, 1.0)
+    zero = np.zeros(n)
+    trajopt.AddPathVelocityConstraint(zero, zero, 0.0)
+    trajopt.AddPathVelocityConstraint(zero, zero, 1.0)
+    if warm is not None:
+        guess, duration_guess = warm
+    else:
+        s = np.linspace(0.0, 1.0, num_control_points)
+        if q_via is None:
+            guess = qs[:, None] + (qg - qs)[:, None] * s[None]
+        else:
+            qv = _full(arm, q_via)
+            guess = np.where(s[None] < 0.5, qs[:, None] + (qv - qs)[:, None] * (2 * s[None]),
+                             qv[:, None] + (qg - qv)[:, None] * (2 * s[None] - 1))
+        dist = float(np.max(np.abs(qg - qs)[:6] / limits.velocity_rad_s))
+        duration_guess = max(0.5, 2.0 * dist)
+    trajopt.SetInitialGuess(BsplineTrajectory(trajopt.basis(), guess))
+    prog.SetInitialGuess(trajopt.duration(), duration_guess)
+    collision = MinimumDistanceLowerBoundConstraint(plant, limits.min_clearance_m, arm.plant_context, None, 0.05)
+    for si in np.linspace(0.0, 1.0, collision_samples)[1:-1]:
+        trajopt.AddPathPositionConstraint(collision, float(si))
+    solver = SnoptSolver()
+    prog.SetSolverOption(solver.solver_id(), "Major iterations limit", 400)
+    result = solver.Solve(prog)
+    if not result.is_success():
+        raise _SolveFailed(f"trajectory optimisation did not converge ({result.get_solution_result().name}"
+                           f"{', through a waypoint' if q_via is not None else ''})")
+    bspline = trajopt.ReconstructTrajectory(result)
+    ts, q = dense_samples(bspline, 0.02)
+    traj = PiecewisePolynomial.CubicShapePreserving(ts - ts[0], q, zero_end_point_derivatives=True)
+    warm = (np.asarray(result.GetSolution(trajopt.control_points())), float(result.GetSolution(trajopt.duration())))
+    return traj, warm
+
+
+def plan_straight(
+    arm: ArmModel,
+    name: str,
+    q_start: np.ndarray,
+    X_WG_goal: np.ndarray,
+    limits: MotionLimits = MotionLimits(),
+    *,
+    tcp_speed_m_s: float | None = None,
+    knots: int = 5,
+    min_distance_m: float | None = 0.0,
+    check: bool = True,
+) -> Segment:
+    """The TCP along a straight line (orientation fixed) from its pose at ``q_start`` to
+    ``X_WG_goal``, by IK at evenly spaced poses, each seeded by the last; timed with a
+    smooth speed profile whose peak is ``tcp_speed_m_s``."""
+    t0 = time.perf_counter()
+    q_start = np.asarray(q_start, float)
+    X0 = arm.tcp_pose(q_start)
+    X1 = np.asarray(X_WG_goal, float)
+    length = float(np.linalg.norm(X1[:3, 3] - X0[:3, 3]))
+    qs, q_prev = [q_start], q_start
+    for k in range(1, knots):
+        X = X1.copy()
+        X[:3, 3] = X0[:3, 3] + (X1[:3, 3] - X0[:3, 3]) * k / (knots - 1)
+        r = arm.solve_ik(X, q_prev, min_distance_m=min_distance_m)
+        if not r.success:
+            raise PlanningError(name, f"no IK along the straight line at {100 * k / (knots - 1):.0f}% ({r.reason})")
+        if np.max(np.abs(r.q - q_prev)) > 0.5:
+            raise PlanningError(name, "the straight line needs a joint flip (a singularity or the limits)")
+        qs.append(r.q)
+        q_prev = r.q
+    speed = tcp_speed_m_s or limits.approach_tcp_speed_m_s
+    # A smoothstep profile has peak speed 1.5 L / T.
+    duration = max(0.3, 1.5 * length / speed)
+    s = np.linspace(0.0, 1.0, knots)
+    # Knot times of a smoothstep s(t) = 3u^2 - 2u^3: invert numerically.
+    u = np.linspace(0, 1, 400)
+    s_of_u = 3 * u**2 - 2 * u**3
+    times = np.interp(s, s_of_u, u) * duration
+    traj = PiecewisePolynomial.CubicShapePreserving(times, np.column_stack(qs), zero_end_point_derivatives=True)
+    seg = Segment(name, traj, time.perf_counter() - t0)
+    if check:
+        seg.min_clearance_m = check_segment(arm, name, traj, limits)
+    return seg
+
+
+def hold_segment(name: str, q: np.ndarray, duration_s: float) -> Segment:
+    q = np.asarray(q, float)
+    return Segment(name, PiecewisePolynomial.ZeroOrderHold([0.0, duration_s], np.column_stack([q, q])))
+
+
+def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> Segment:
+    """Retime a segment so the TCP moves at most ``near_hand_tcp_speed_m_s`` while within
+    ``near_hand_radius_m`` of the receiving hand (the path is unchanged)."""
+    ts, qs = dense_samples(seg.trajectory, 0.01)
+    p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
+    near = np.linalg.norm(p - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
+    dt = np.diff(ts)
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    near_step = near[1:] | near[:-1]
+    # 0.9: the cubic through the retimed samples overshoots the chord speed slightly.
+    need = np.where(near_step, step / (0.9 * limits.near_hand_tcp_speed_m_s), 0.0)
+    new_dt = np.maximum(dt, need)
+    # Smooth the change of pace over a few samples so the acceleration stays bounded.
+    kernel = np.ones(7) / 7.0
+    new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
+    new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
+    traj = PiecewisePolynomial.CubicShapePreserving(new_t, qs, zero_end_point_derivatives=True)
+    out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))
+    out.max_tcp_speed_near_hand_m_s = max_tcp_speed_near(arm, traj, p_W_hand, limits)
+    return out
+
+
+def max_tcp_speed_near(arm: ArmModel, traj, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> float:
+    ts, qs = dense_samples(traj, 0.01)
+    p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
+    v = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(ts)
+    mid = 0.5 * (p[1:] + p[:-1])
+    near = np.linalg.norm(mid - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
+    return float(v[near].max()) if near.any() else 0.0
+
+
+def concatenate(segments: list[Segment]) -> tuple[PiecewisePolynomial, list[tuple[str, float, float]]]:
+    """One arm trajectory from consecutive segments, and (name, start, end) of each."""
+    pieces, spans, t = [], [], 0.0
+    for seg in segments:
+        ts, qs = dense_samples(seg.trajectory, 0.01)
+        pieces.append((ts - ts[0] + t, qs))
+        spans.append((seg.name, t, t + seg.duration_s))
+        t += seg.duration_s
+    times = np.concatenate([p[0] if k == 0 else p[0][1:] for k, p in enumerate(pieces)])
+    qs = np.concatenate([p[1] if k == 0 else p[1][:, 1:] for k, p in enumerate(pieces)], axis=1)
+    # Remove duplicate times at segment joins (holds of zero length).
+    keep = np.concatenate([[True], np.diff(times) > 1e-6])
+    return PiecewisePolynomial.FirstOrderHold(times[keep], qs[:, keep]), spans
