@@ -294,3 +294,54 @@ class Utterance:
     @property
     def is_empty(self) -> bool:
         return self.text is None and self.wav_path is None and self.samples is None
+
+
+@dataclass(frozen=True)
+class MotionPlanResult:
+    """The motion planner's answer: the handover motion plan
+    (``handover.planning.handover_motion.HandoverMotionPlan``) or the segment that could
+    not be planned and why."""
+
+    ok: bool
+    plan: object | None = None
+    segment: str = ""
+    reason: str = ""
+    planning_s: float = 0.0
+
+
+class Stage(str, enum.Enum):
+    """The sequencer's stages, in order (``DONE`` and ``FAILED`` end an episode)."""
+
+    LISTENING = "listening"
+    PERCEIVING = "perceiving"
+    INTENT = "intent"
+    IMAGINING = "imagining"
+    SELECTING = "selecting"
+    PLANNING = "planning"
+    DELIVERING = "delivering"
+    WAITING_FOR_GRIP = "waiting_for_grip"
+    RELEASING = "releasing"
+    RETREATING = "retreating"
+    DONE = "done"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class HandoverStatus:
+    """Where a handover stands: the stage, and once it has failed, at which stage and why.
+    ``stage_times_s`` holds the simulated (or wall, on hardware) time each stage began;
+    ``compute_s`` the wall time each computing stage took; ``released`` whether the
+    gripper let go of the object in the receiver's hand."""
+
+    stage: Stage = Stage.LISTENING
+    failed_stage: Stage | None = None
+    reason: str = ""
+    stage_times_s: dict = field(default_factory=dict)
+    compute_s: dict = field(default_factory=dict)
+    task: str = ""
+    object_id: str = ""
+    released: bool = False
+
+    @property
+    def finished(self) -> bool:
+        return self.stage in (Stage.DONE, Stage.FAILED)

@@ -67,6 +67,9 @@ class SegmentationConfig:
     min_component_px: int = 60
     component_keep_ratio: float = 0.25
     max_hand_extent_m: float = 0.16
+    # World-frame boxes ((x, y, z) low, (x, y, z) high) whose points are never the hand:
+    # the objects the robot knows lie on the table (a wooden handle is skin-coloured too).
+    exclude_boxes_W: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,23 @@ def _ray_height_map(view: RgbdView) -> tuple[np.ndarray, float]:
     return m, float(X[2, 3])
 
 
+def _in_boxes(view: RgbdView, depth: np.ndarray, valid: np.ndarray, boxes) -> np.ndarray:
+    """(H, W) bool: valid pixels whose world point lies inside any of ``boxes``."""
+    out = np.zeros(valid.shape, bool)
+    vv, uu = np.nonzero(valid)
+    if len(vv) == 0:
+        return out
+    X = np.asarray(view.X_WC, dtype=np.float64)
+    z = depth[vv, uu].astype(np.float64)
+    p_C = np.stack(((uu - view.cx) / view.fx * z, (vv - view.cy) / view.fy * z, z), axis=1)
+    p_W = p_C @ X[:3, :3].T + X[:3, 3]
+    inside = np.zeros(len(p_W), bool)
+    for lo, hi in boxes:
+        inside |= np.all((p_W >= np.asarray(lo)) & (p_W <= np.asarray(hi)), axis=1)
+    out[vv[inside], uu[inside]] = True
+    return out
+
+
 def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig()) -> tuple[np.ndarray, np.ndarray]:
     """(mask (H, W) bool, world points (N, 3)) of the hand in one view."""
     depth = view.depth_m.reshape(view.depth_m.shape[:2])
@@ -158,6 +178,8 @@ def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig
         height = depth * ray_z + cam_z
         valid = (depth > config.min_depth_m) & (depth < config.max_depth_m)  # False for NaN / inf
         valid &= (height > config.min_height_m) & (height < config.max_height_m)
+    if config.exclude_boxes_W:
+        valid &= ~_in_boxes(view, depth, valid, config.exclude_boxes_W)
     cand = skin_mask(view.color_rgba, config) & valid
     if config.open_kernel_px > 1:
         k = np.ones((config.open_kernel_px, config.open_kernel_px), np.uint8)

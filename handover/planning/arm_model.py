@@ -185,3 +185,12 @@ class ArmModel:
         inspector = query.inspector()
         pairs = sorted(query.ComputeSignedDistancePairwiseClosestPoints(0.5), key=lambda p: p.distance)[:count]
         return [(inspector.GetName(p.id_A), inspector.GetName(p.id_B), float(p.distance)) for p in pairs]
+
+    def seed_towards(self, q_seed: np.ndarray, p_W: np.ndarray) -> np.ndarray:
+        """``q_seed`` with the base joint turned so the TCP faces ``p_W``'s azimuth: an IK
+        seed on the right side of the robot (SNOPT rarely swings the base by itself)."""
+        q = np.array(q_seed, float)
+        p_tcp = self.tcp_pose(q)[:3, 3]
+        q[0] += math.atan2(p_W[1], p_W[0]) - math.atan2(p_tcp[1], p_tcp[0])
+        q[0] = (q[0] + math.pi) % (2 * math.pi) - math.pi
+        return q

@@ -17,6 +17,9 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
+from handover.planning.pick import grip_force_for_mass_n, gravity_torque_margin
+
+MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 
@@ -90,6 +93,15 @@ def select_handover_grasp(
         n_unpickable = int((~pickable).sum())
         if n_unpickable:
             rejected["cannot be picked from the table"] = n_unpickable
+        # The grasp must also hold the object against gravity's twist while it is lifted.
+        force = grip_force_for_mass_n(object_model.mass_kg)
+        com = np.asarray(object_model.com_O_m)
+        holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
+                          for g in candidates])
+        n_twist = int((pickable & ~holds).sum())
+        if n_twist:
+            rejected["would twist out of the grip when lifted (stability)"] = n_twist
+        pickable &= holds
         pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
     else:
         pickable_candidates = []
@@ -104,10 +116,15 @@ def select_handover_grasp(
 
         def feasible(g: GraspCandidate):
             placement = place_handover(imagined.frame_O, real_hand, g.X_OG)
-            handover = arm.solve_ik(placement.X_WG, q_seed, min_distance_m=0.005)
+            margin = gravity_torque_margin(g, placement.X_WO, np.asarray(object_model.com_O_m), object_model.mass_kg,
+                                           grip_force_for_mass_n(object_model.mass_kg))
+            if margin < MIN_TORQUE_MARGIN:
+                return False, "would twist out of the grip at the handover pose (stability)", {}
+            handover = arm.solve_ik(placement.X_WG, arm.seed_towards(q_seed, placement.X_WG[:3, 3]), min_distance_m=0.005)
             if not handover.success:
                 return False, "no collision-free IK at the handover pose", {}
-            pick = arm.solve_ik(X_WO_table @ g.X_OG, q_seed, min_distance_m=0.002)
+            X_pick = X_WO_table @ g.X_OG
+            pick = arm.solve_ik(X_pick, arm.seed_towards(q_seed, X_pick[:3, 3]), min_distance_m=0.002)
             if not pick.success:
                 return False, "pick from the table unreachable", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}

@@ -127,7 +127,7 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     ik = {}
     for name, arm, X, seed, clearance in (
-        ("pre-grasp", arm_free, X_pre, q_start, lim.min_clearance_m),
+        ("pre-grasp", arm_free, X_pre, arm_free.seed_towards(q_start, X_pre[:3, 3]), lim.min_clearance_m),
         ("handover", arm_empty, X_WG_handover, q_handover_seed if q_handover_seed is not None else q_start, 0.005),
     ):
         r = arm.solve_ik(X, seed, min_distance_m=clearance)

@@ -37,6 +37,7 @@ class GraspSelectionSystem(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("grasp_selection", self._result)
+        self.DeclareStateOutputPort("answered", self._seen)  # the request the selection answers
 
     def _update(self, context, state):
         seq = self._request.Eval(context)[0]

@@ -18,7 +18,7 @@ class HandPerceptionSystem(LeafSystem):
 
     Inputs, per camera: `<camera>.color_image` (ImageRgba8U) and `<camera>.depth_image`
     (ImageDepth32F, metres, aligned to colour) — the station's port names — and `request`
-    (1: a sequence number; perception reruns only when it changes, in a periodic or forced
+    (1: a sequence number from 1; perception reruns only when it changes, in a periodic or forced
     unrestricted update). Output: `hand_observation` (HandObservation, world frame), from
     abstract state, so evaluating it never refits."""
 
@@ -49,6 +49,7 @@ class HandPerceptionSystem(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
         self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("hand_observation", self._result)
+        self.DeclareStateOutputPort("answered", self._seen)  # the request the observation answers
 
     def views(self, context) -> list[RgbdView]:
         """The cameras' current images as RgbdViews (core types)."""
@@ -69,7 +70,7 @@ class HandPerceptionSystem(LeafSystem):
     def _update(self, context, state):
         seq = float(self._request.Eval(context)[0])
         seen = context.get_discrete_state(self._seen).GetAtIndex(0)
-        if seq == seen:
+        if seq == seen or seq <= 0:  # 0: no request yet (a sequencer numbers from 1)
             return
         state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
         try:

@@ -50,6 +50,7 @@ class ImaginationSystem(LeafSystem):
         self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("imagination", self._result)
         self.DeclareStateOutputPort("imagined_hand", self._best)
+        self.DeclareStateOutputPort("answered", self._seen)  # the request the imagination answers
 
     def _update(self, context, state):
         seq = self._request.Eval(context)[0]

@@ -41,6 +41,11 @@ class IntentSystem(LeafSystem):
             self._calc_task,
             {self.abstract_state_ticket(self._result_index)},
         )
+        self.DeclareVectorOutputPort(
+            "answered", 1,
+            lambda context, output: output.SetFromVector([float(context.get_abstract_state(self._seq_index).get_value())]),
+            {self.abstract_state_ticket(self._seq_index)},
+        )  # the utterance seq the task answers
         self.inference_count = 0  # how often a model actually ran (for tests and logs)
 
     def _update(self, context, state):

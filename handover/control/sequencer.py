@@ -1,0 +1,263 @@
+"""The handover's sequence as a plain state machine (the LeafSystem in
+``systems.sequencer_system`` ticks it):
+
+listening → perceiving → intent → imagining → selecting (and matching) → planning →
+delivering (pick, carry, approach) → waiting for the receiver's grip → releasing →
+retreating → done; or failed, with the stage and the reason.
+
+The hand is perceived before the request is interpreted: the intent stage needs the
+perceived hand when the person names none ("pass me the scissors").
+
+Safety: until a plan exists the robot holds where it started; a failure after the object
+is in the gripper retreats along the planned (collision-checked) path with the gripper
+closed, so nothing is dropped on the person; the gripper opens only when the receiver has
+taken the load, which the flange's force sensing shows (the load the robot carries drops,
+or the person pulls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from handover.types import HandoverStatus, Stage
+
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class SequencerConfig:
+    perception_attempts: int = 3
+    grip_timeout_s: float = 6.0  # the receiver never took the object: retreat holding it
+    grip_baseline_s: float = 0.15  # averaging the carried load once the arm has settled
+    settled_speed_rad_s: float = 0.02
+    grip_load_share: float = 0.5  # the receiver carries half the weight ...
+    grip_min_force_n: float = 3.0  # ... and at least this much (the arm creeps by ~1 N)
+    grip_hold_s: float = 0.10  # for this long
+    release_s: float = 0.4  # the 2FG7 opens ~15 mm in this time
+    settle_s: float = 0.3  # after the retreat, before "done"
+    empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
+    max_tracking_error_rad: float = 0.25  # beyond this the arm has hit something: stop
+
+
+@dataclass
+class SequencerInputs:
+    t: float
+    utterance_seq: int
+    perception_answered: int
+    hand_observation: object
+    intent_answered: int
+    intent: object
+    imagination_answered: int
+    imagination: object
+    selection_answered: int
+    selection: object
+    planning_answered: int
+    motion: object
+    q: np.ndarray
+    v: np.ndarray
+    wrench: np.ndarray
+    gripper_width_m: float
+
+
+@dataclass
+class SequencerOutputs:
+    perception_request: int = 0
+    intent_request: int = 0  # forward the utterance with this seq to the intent stage
+    imagination_request: int = 0
+    selection_request: int = 0
+    planning_request: int = 0
+    q_command: np.ndarray | None = None
+    gripper_width_m: float = 0.0
+    grip_force_n: float = 40.0
+
+
+@dataclass
+class _Memory:
+    request: int = 0
+    perception_tries: int = 0
+    t_stage: float = 0.0
+    t_grip_start: float | None = None
+    t_settled: float | None = None
+    wrench_samples: list = field(default_factory=list)
+    wrench_base: np.ndarray | None = None
+    q_hold: np.ndarray | None = None
+    plan: object = None
+    failed_after_pick: bool = False
+
+
+class HandoverSequence:
+    """One episode's state machine. ``step`` is called every tick with what the stages
+    and the station report; it returns the requests and the commands."""
+
+    def __init__(self, q_start, open_width_m: float, closed_width_m: float, object_mass_of, grip_force_of,
+                 config: SequencerConfig = SequencerConfig()):
+        self.cfg = config
+        self.open_width_m = float(open_width_m)
+        self.closed_width_m = float(closed_width_m)
+        self._mass_of = object_mass_of
+        self._force_of = grip_force_of
+        self.status = HandoverStatus(stage_times_s={Stage.LISTENING.value: 0.0})
+        self.out = SequencerOutputs(q_command=np.asarray(q_start, float).copy(), gripper_width_m=open_width_m)
+        self.m = _Memory(q_hold=np.asarray(q_start, float).copy())
+
+    # ------------------------------------------------------------------ helpers
+    def _enter(self, stage: Stage, t: float) -> None:
+        times = dict(self.status.stage_times_s)
+        times[stage.value] = t
+        self.status = replace(self.status, stage=stage, stage_times_s=times)
+        self.m.t_stage = t
+
+    def _fail(self, t: float, reason: str) -> None:
+        failed = self.status.stage
+        if self.m.plan is not None and failed == Stage.WAITING_FOR_GRIP:
+            # At the handover pose with the object: take it back along the planned
+            # retreat, gripper closed.
+            self.m.failed_after_pick = True
+            self.status = replace(self.status, failed_stage=failed, reason=reason)
+            self._enter(Stage.RETREATING, t)
+            return
+        if failed == Stage.DELIVERING:
+            self.out.q_command = np.asarray(self._q_now, float).copy()  # stop where it is
+        self.status = replace(self.status, failed_stage=failed, reason=reason)
+        self._enter(Stage.FAILED, t)
+
+    def _compute(self, name: str, seconds: float) -> None:
+        c = dict(self.status.compute_s)
+        c[name] = c.get(name, 0.0) + float(seconds)
+        self.status = replace(self.status, compute_s=c)
+
+    def _next_request(self) -> int:
+        self.m.request += 1
+        return self.m.request
+
+    # ------------------------------------------------------------------ the machine
+    def step(self, x: SequencerInputs) -> SequencerOutputs:
+        s, o, m, t = self.status.stage, self.out, self.m, x.t
+        self._q_now = x.q
+        if s == Stage.LISTENING:
+            if x.utterance_seq > 0:
+                o.perception_request = self._next_request()
+                m.perception_tries = 1
+                self._enter(Stage.PERCEIVING, t)
+        elif s == Stage.PERCEIVING:
+            if x.perception_answered == o.perception_request:
+                obs = x.hand_observation
+                if obs.found:
+                    o.intent_request = x.utterance_seq
+                    self._enter(Stage.INTENT, t)
+                elif m.perception_tries < self.cfg.perception_attempts:
+                    o.perception_request = self._next_request()
+                    m.perception_tries += 1
+                else:
+                    self._fail(t, f"no receiving hand seen after {m.perception_tries} looks ({obs.reason or 'no observation'})")
+        elif s == Stage.INTENT:
+            if x.intent_answered == o.intent_request:
+                r = x.intent
+                self._compute("intent", r.latency_s)
+                if not r.ok:
+                    why = r.clarify or "the request was not understood"
+                    self._fail(t, f"the request is not a task the robot can do: {why}")
+                else:
+                    self.status = replace(self.status, task=r.task, object_id=r.object_id)
+                    o.imagination_request = self._next_request()
+                    self._enter(Stage.IMAGINING, t)
+        elif s == Stage.IMAGINING:
+            if x.imagination_answered == o.imagination_request:
+                r = x.imagination
+                self._compute("imagination", r.timings_s.get("total", 0.0))
+                if not r.ok:
+                    self._fail(t, f"imagination: {r.reason}")
+                else:
+                    o.selection_request = self._next_request()
+                    self._enter(Stage.SELECTING, t)
+        elif s == Stage.SELECTING:
+            if x.selection_answered == o.selection_request:
+                r = x.selection
+                self._compute("selection", r.timings_s.get("total_s", sum(v for k, v in r.timings_s.items() if k.endswith("_s"))))
+                if not r.feasible:
+                    self._fail(t, r.reason or "no feasible grasp")
+                else:
+                    o.planning_request = self._next_request()
+                    self._enter(Stage.PLANNING, t)
+        elif s == Stage.PLANNING:
+            if x.planning_answered == o.planning_request:
+                r = x.motion
+                self._compute("planning", r.planning_s)
+                if not r.ok:
+                    self._fail(t, f"no collision-free trajectory ({r.segment}: {r.reason})")
+                else:
+                    m.plan = r.plan
+                    o.grip_force_n = float(self._force_of(self.status.object_id))
+                    self._enter(Stage.DELIVERING, t)
+        elif s == Stage.DELIVERING:
+            tau = t - m.t_stage
+            plan = m.plan
+            error = float(np.max(np.abs(np.asarray(x.q) - o.q_command))) if tau > 0 else 0.0
+            if error > self.cfg.max_tracking_error_rad:
+                self._fail(t, f"the arm is {error:.2f} rad off its trajectory (a collision or a fault); stopped")
+                return o
+            o.q_command = plan.delivery.value(min(tau, plan.delivery_s)).ravel()
+            o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
+            if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
+                self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
+                return o
+            if tau >= plan.delivery_s:
+                m.wrench_samples, m.wrench_base = [], None
+                self._enter(Stage.WAITING_FOR_GRIP, t)
+        elif s == Stage.WAITING_FOR_GRIP:
+            tau = t - m.t_stage
+            w = np.asarray(x.wrench, float)[:3]
+            if not np.all(np.isfinite(w)):
+                self._fail(t, "the flange force reading is not available, so the receiver's grip cannot be sensed")
+            elif m.wrench_base is None and (np.max(np.abs(x.v)) > self.cfg.settled_speed_rad_s or tau < 0.05):
+                m.wrench_samples = []  # the arm still settles: its own dynamics load the sensor
+                m.t_settled = None
+            elif m.wrench_base is None and (m.t_settled is None or t - m.t_settled < self.cfg.grip_baseline_s):
+                m.t_settled = t if m.t_settled is None else m.t_settled
+                m.wrench_samples.append(w)
+            else:
+                if m.wrench_base is None:
+                    m.wrench_base = np.mean(m.wrench_samples, axis=0) if m.wrench_samples else w
+                weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
+                threshold = max(self.cfg.grip_min_force_n, self.cfg.grip_load_share * weight)
+                taken = np.linalg.norm(w - m.wrench_base) >= threshold
+                if taken:
+                    m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
+                    if t - m.t_grip_start >= self.cfg.grip_hold_s:
+                        o.gripper_width_m = self.open_width_m
+                        self._enter(Stage.RELEASING, t)
+                else:
+                    m.t_grip_start = None
+                if self.status.stage == Stage.WAITING_FOR_GRIP and tau > self.cfg.grip_timeout_s:
+                    self._fail(t, f"the receiver did not take the object within {self.cfg.grip_timeout_s:.0f} s")
+        elif s == Stage.RELEASING:
+            o.gripper_width_m = self.open_width_m
+            if t - m.t_stage >= self.cfg.release_s:
+                self.status = replace(self.status, released=True)
+                self._enter(Stage.RETREATING, t)
+        elif s == Stage.RETREATING:
+            tau = t - m.t_stage
+            plan = m.plan
+            o.q_command = plan.retreat.value(min(tau, plan.retreat_s)).ravel()
+            if tau >= plan.retreat_s + self.cfg.settle_s:
+                self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
+        return o
+
+
+def _copy_sequence(seq: "HandoverSequence", memo) -> "HandoverSequence":
+    """Drake copies abstract state at every update; the plan (immutable once made) and the
+    callables are shared, the small mutable parts copied."""
+    import copy
+
+    new = object.__new__(HandoverSequence)
+    new.__dict__.update(seq.__dict__)
+    new.out = copy.copy(seq.out)
+    new.out.q_command = None if seq.out.q_command is None else seq.out.q_command.copy()
+    new.m = copy.copy(seq.m)
+    new.m.wrench_samples = list(seq.m.wrench_samples)
+    return new
+
+
+HandoverSequence.__deepcopy__ = _copy_sequence

@@ -1,0 +1,132 @@
+"""The whole handover as one Drake Diagram, wired by port name:
+
+    station (sim or hardware) ─ cameras ─▶ hand perception ─▶ intent ─▶ imagination
+      ▲                                                         │
+      └── ur5e/gripper commands ◀── sequencer ◀── motion planning ◀── matching ◀── grasp selection
+
+``MakeHandoverDiagram(scenario, hardware=False)`` builds it; the same call with
+``hardware=True`` builds it against the robot's ports. The request comes in on the
+diagram's ``utterance`` input (an ``Utterance``: text or audio); ``status`` reports the
+stage, and why an episode failed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from handover.diagrams.scenario import Scenario
+from handover.diagrams.station import MakeStation, object_pose_on_table
+from handover.systems.grasp_systems import GraspSelectionSystem, HandMatchingSystem
+from handover.systems.hand_perception_system import HandPerceptionSystem
+from handover.systems.imagination_system import ImaginationSystem
+from handover.systems.intent_system import IntentSystem
+from handover.systems.motion_planning_system import MotionPlanningSystem
+from handover.systems.object_cloud_system import CatalogueCloudSystem
+from handover.systems.sequencer_system import SequencerSystem
+
+STATION_COMMANDS = ("ur5e.position", "gripper.position", "gripper.force_limit")
+
+
+def known_object_box_W(scenario: Scenario, margin_m: float = 0.02):
+    """The box the scenario's object occupies on the table (world frame), with a margin."""
+    from handover.objects import load_object
+
+    obj = load_object(scenario.object.id)
+    X = object_pose_on_table(scenario).GetAsMatrix4()
+    lo, hi = obj.bounds_O_m
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    c_W = corners @ X[:3, :3].T + X[:3, 3]
+    return tuple(c_W.min(axis=0) - margin_m), tuple(c_W.max(axis=0) + margin_m)
+
+
+def perception_config(scenario: Scenario):
+    """Hand perception that knows where the object lies, so it never takes it for a hand."""
+    import dataclasses
+
+    from handover.perception.hand_perception import HandPerceptionConfig
+
+    base = HandPerceptionConfig()
+    seg = dataclasses.replace(base.segmentation, exclude_boxes_W=(known_object_box_W(scenario),))
+    return dataclasses.replace(base, segmentation=seg)
+
+
+def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = False, intent_backend=None,
+                        imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 4):
+    """The end-to-end handover Diagram for ``scenario``. ``intent_backend`` defaults to the
+    embedded (offline) one, ``imaginer`` to the shipped diffusion model."""
+    if intent_backend is None:
+        from handover.intent.backend import make_backend
+
+        intent_backend = make_backend("embedded")
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", MakeStation(scenario, meshcat, hardware=hardware, hardware_clients=hardware_clients))
+    q_start = np.asarray(scenario.initial_joint_positions_rad, float)
+
+    perception = builder.AddNamedSystem("perception", HandPerceptionSystem(scenario.cameras, perception_config(scenario)))
+    intent = builder.AddNamedSystem("intent", IntentSystem(intent_backend, recognizer))
+    clouds = builder.AddNamedSystem("object_cloud", CatalogueCloudSystem(seed=scenario.seed))
+    imagination = builder.AddNamedSystem("imagination", ImaginationSystem(imaginer, samples=imagination_samples, seed=scenario.seed))
+    selection = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(scenario.mounting, seed=scenario.seed))
+    matching = builder.AddNamedSystem("matching", HandMatchingSystem())
+    planner = builder.AddNamedSystem("motion_planning", MotionPlanningSystem(
+        scenario.mounting, q_start, table_size_m=scenario.table.size_m, table_center_xy_m=scenario.table.center_xy_m))
+    sequencer = builder.AddNamedSystem("sequencer", SequencerSystem(scenario.mounting, q_start))
+    X_WO = builder.AddNamedSystem("object_pose_on_table", ConstantValueSource(AbstractValue.Make(object_pose_on_table(scenario))))
+
+    c = builder.Connect
+    for camera in scenario.cameras:
+        for port in ("color_image", "depth_image"):
+            c(station.GetOutputPort(f"{camera.name}.{port}"), perception.GetInputPort(f"{camera.name}.{port}"))
+    c(sequencer.GetOutputPort("perception_request"), perception.GetInputPort("request"))
+    c(sequencer.GetOutputPort("utterance"), intent.GetInputPort("utterance"))
+    c(perception.GetOutputPort("hand_observation"), intent.GetInputPort("hand_observation"))
+    c(sequencer.GetOutputPort("object_id"), clouds.GetInputPort("object_id"))
+    c(sequencer.GetOutputPort("imagination_request"), imagination.GetInputPort("request"))
+    c(sequencer.GetOutputPort("task"), imagination.GetInputPort("task"))
+    c(clouds.GetOutputPort("object_cloud"), imagination.GetInputPort("object_cloud"))
+    c(perception.GetOutputPort("hand_observation"), imagination.GetInputPort("real_hand"))
+    c(sequencer.GetOutputPort("selection_request"), selection.GetInputPort("request"))
+    c(sequencer.GetOutputPort("object_id"), selection.GetInputPort("object_id"))
+    c(imagination.GetOutputPort("imagined_hand"), selection.GetInputPort("imagined_hand"))
+    c(perception.GetOutputPort("hand_observation"), selection.GetInputPort("real_hand"))
+    c(X_WO.get_output_port(), selection.GetInputPort("object_pose_on_table"))
+    c(imagination.GetOutputPort("imagined_hand"), matching.GetInputPort("imagined_hand"))
+    c(perception.GetOutputPort("hand_observation"), matching.GetInputPort("real_hand"))
+    c(selection.GetOutputPort("grasp_selection"), matching.GetInputPort("grasp_selection"))
+    c(sequencer.GetOutputPort("planning_request"), planner.GetInputPort("request"))
+    c(sequencer.GetOutputPort("object_id"), planner.GetInputPort("object_id"))
+    c(X_WO.get_output_port(), planner.GetInputPort("object_pose_on_table"))
+    c(selection.GetOutputPort("grasp_selection"), planner.GetInputPort("grasp_selection"))
+    c(matching.GetOutputPort("X_WG"), planner.GetInputPort("X_WG"))
+    c(perception.GetOutputPort("hand_observation"), planner.GetInputPort("real_hand"))
+    c(station.GetOutputPort("ur5e.state_estimated"), planner.GetInputPort("ur5e.state_estimated"))
+    # The sequencer hears what every stage answered, and commands the station.
+    c(perception.GetOutputPort("hand_observation"), sequencer.GetInputPort("hand_observation"))
+    c(perception.GetOutputPort("answered"), sequencer.GetInputPort("perception_answered"))
+    c(intent.GetOutputPort("task"), sequencer.GetInputPort("intent"))
+    c(intent.GetOutputPort("answered"), sequencer.GetInputPort("intent_answered"))
+    c(imagination.GetOutputPort("imagination"), sequencer.GetInputPort("imagination"))
+    c(imagination.GetOutputPort("answered"), sequencer.GetInputPort("imagination_answered"))
+    c(selection.GetOutputPort("grasp_selection"), sequencer.GetInputPort("grasp_selection"))
+    c(selection.GetOutputPort("answered"), sequencer.GetInputPort("selection_answered"))
+    c(planner.GetOutputPort("motion_plan"), sequencer.GetInputPort("motion_plan"))
+    c(planner.GetOutputPort("answered"), sequencer.GetInputPort("planning_answered"))
+    for port in ("ur5e.state_estimated", "ur5e.tcp_wrench_measured", "gripper.state_measured"):
+        c(station.GetOutputPort(port), sequencer.GetInputPort(port))
+    for port in STATION_COMMANDS:
+        c(sequencer.GetOutputPort(port), station.GetInputPort(port))
+    builder.ExportInput(sequencer.GetInputPort("utterance_in"), "utterance")
+    builder.ExportOutput(sequencer.GetOutputPort("status"), "status")
+    for name in ("hand_observation",):
+        builder.ExportOutput(perception.GetOutputPort(name), name)
+    builder.ExportOutput(intent.GetOutputPort("task"), "intent")
+    builder.ExportOutput(imagination.GetOutputPort("imagination"), "imagination")
+    builder.ExportOutput(selection.GetOutputPort("grasp_selection"), "grasp_selection")
+    builder.ExportOutput(matching.GetOutputPort("X_WG"), "X_WG_handover")
+    builder.ExportOutput(planner.GetOutputPort("motion_plan"), "motion_plan")
+    diagram = builder.Build()
+    diagram.set_name(f"handover[{scenario.name}{', hardware' if hardware else ''}]")
+    return diagram
