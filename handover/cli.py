@@ -189,6 +189,8 @@ def _cmd_perceive(args) -> int:
 _DELEGATED = {
     "intent": ("handover.intent.bench", "main_intent", "infer the task from an utterance, audio or a batch"),
     "intent-bench": ("handover.intent.bench", "main_intent_bench", "intent accuracy per level and backend"),
+    "run": ("handover.bench.run", "main_run", "one handover in simulation, with progress and a summary"),
+    "bench": ("handover.bench.handover_bench", "main_bench", "seeded handover episodes in simulation (Table I)"),
     "imagine": ("handover.bench.imagine", "main_imagine", "imagine the receiving hand around an object (diffusion or prior)"),
     "imagine-bench": ("handover.bench.imagine", "main_imagine_bench", "imagery quality: diffusion vs prior, seen vs held-out objects"),
 }

@@ -54,7 +54,8 @@ def perception_config(scenario: Scenario):
 
 
 def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = False, intent_backend=None,
-                        imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 4):
+                        imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 4,
+                        selection=None, avoid_usage_region: bool = True):
     """The end-to-end handover Diagram for ``scenario``. ``intent_backend`` defaults to the
     embedded (offline) one, ``imaginer`` to the shipped diffusion model."""
     if intent_backend is None:
@@ -69,7 +70,11 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     intent = builder.AddNamedSystem("intent", IntentSystem(intent_backend, recognizer))
     clouds = builder.AddNamedSystem("object_cloud", CatalogueCloudSystem(seed=scenario.seed))
     imagination = builder.AddNamedSystem("imagination", ImaginationSystem(imaginer, samples=imagination_samples, seed=scenario.seed))
-    selection = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(scenario.mounting, seed=scenario.seed))
+    from handover.grasping.selection import SelectionConfig
+
+    selection = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(
+        scenario.mounting, seed=scenario.seed, selection=selection or SelectionConfig(seed=scenario.seed),
+        avoid_usage_region=avoid_usage_region))
     matching = builder.AddNamedSystem("matching", HandMatchingSystem())
     planner = builder.AddNamedSystem("motion_planning", MotionPlanningSystem(
         scenario.mounting, q_start, table_size_m=scenario.table.size_m, table_center_xy_m=scenario.table.center_xy_m))

@@ -32,6 +32,11 @@ class SelectionConfig:
     min_clearance_m: float = 0.02
     distance_weight: float = 1.0
     max_feasibility_checks: int = 30
+    # "objective": the paper's (the default). The benchmark's ablations: "quality" ignores
+    # the hand (best grasp quality, no clearance constraint); "random" takes the grasps in
+    # a seeded random order (clearance and reach still checked).
+    strategy: str = "objective"
+    seed: int = 0
 
 
 def _box_signed_distance(p: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -112,8 +117,16 @@ def select_grasp(
         return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected)
     clearance = gripper_hand_clearance(candidates, hand.vertices_O_m, gripper)
     terms = objective_terms(candidates, hand, object_size_m, config, clearance)
-    order = np.argsort([t.objective for t in terms])
-    clear = [i for i in order if terms[i].clearance_to_hand_m >= config.min_clearance_m]
+    if config.strategy == "objective":
+        order = np.argsort([t.objective for t in terms])
+    elif config.strategy == "quality":
+        order = np.argsort([-g.quality for g in candidates])
+    elif config.strategy == "random":
+        order = np.random.default_rng(config.seed).permutation(len(candidates))
+    else:
+        raise ValueError(f"SelectionConfig.strategy must be 'objective', 'quality' or 'random', got {config.strategy!r}")
+    min_clearance = -np.inf if config.strategy == "quality" else config.min_clearance_m
+    clear = [i for i in order if terms[i].clearance_to_hand_m >= min_clearance]
     n_close = len(candidates) - len(clear)
     if n_close:
         rejected[f"closer than {config.min_clearance_m * 100:.0f} cm to the hand"] = n_close

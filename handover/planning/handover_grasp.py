@@ -19,6 +19,7 @@ from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
 from handover.planning.pick import grip_force_for_mass_n, gravity_torque_margin
 
+MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
@@ -33,13 +34,14 @@ class HandoverGraspResult:
 
 
 @lru_cache(maxsize=64)
-def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points: int = 1024, seed: int = 0):
+def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points: int = 1024, seed: int = 0,
+                              avoid_usage_region: bool = True):
     """The object's grasp candidates off its usage region. They do not depend on the hand,
     so they are computed once per object, mounting and seed and reused."""
     cloud = object_model.sample_point_cloud(num_points, seed)
     # About 10 000 candidates judged (at least 100 kept for most objects that fit), most
     # rejected by a coarse pass on a quarter of the points.
-    config = GraspSearchConfig(avoid_usage_region=True, num_seed_points=400, num_approach_angles=8, seed=seed)
+    config = GraspSearchConfig(avoid_usage_region=avoid_usage_region, num_seed_points=400, num_approach_angles=8, seed=seed)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config)
     return tuple(candidates), rejected
 
@@ -79,10 +81,11 @@ def select_handover_grasp(
     num_points: int = 1024,
     seed: int = 0,
     selection: SelectionConfig = SelectionConfig(),
+    avoid_usage_region: bool = True,
 ) -> HandoverGraspResult:
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
-    candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed)
+    candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region)
     rejected = dict(rejected)
     t_candidates = time.perf_counter() - t0
     # The same grasp picks the object from the table and hands it over (no regrasp).
@@ -114,12 +117,17 @@ def select_handover_grasp(
         )
         q_seed = np.asarray(q_seed if q_seed is not None else [0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
 
+        mesh_vertices = np.asarray(object_model.mesh.vertices)
+
         def feasible(g: GraspCandidate):
             placement = place_handover(imagined.frame_O, real_hand, g.X_OG)
             margin = gravity_torque_margin(g, placement.X_WO, np.asarray(object_model.com_O_m), object_model.mass_kg,
                                            grip_force_for_mass_n(object_model.mass_kg))
             if margin < MIN_TORQUE_MARGIN:
                 return False, "would twist out of the grip at the handover pose (stability)", {}
+            lowest = float((mesh_vertices @ placement.X_WO[:3, :3].T + placement.X_WO[:3, 3])[:, 2].min())
+            if lowest < MIN_OBJECT_HEIGHT_M:
+                return False, "the object would reach into the table at the handover pose (reach)", {}
             handover = arm.solve_ik(placement.X_WG, arm.seed_towards(q_seed, placement.X_WG[:3, 3]), min_distance_m=0.005)
             if not handover.success:
                 return False, "no collision-free IK at the handover pose", {}

@@ -35,7 +35,8 @@ from handover.planning.trajectory import (
 class HandoverMotionConfig:
     pregrasp_distance_m: float = 0.08
     lift_height_m: float = 0.08
-    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach, along the gripper's axis
+    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12)  # the final approach, along the gripper's axis
+    prehandover_lift_offs_m: tuple[float, ...] = (0.0, 0.04, 0.08)  # ... and off the palm
     retreat_distance_m: float = 0.10
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
@@ -98,6 +99,7 @@ def plan_handover_motion(
     hand_vertices_W: np.ndarray | None,
     forearm_W: tuple[np.ndarray, np.ndarray] | None,
     hand_center_W: np.ndarray,
+    palm_normal_W: np.ndarray | None = None,
     table_size_m=(1.4, 1.2, 0.05),
     table_center_xy_m=(0.35, 0.0),
     q_handover_seed: np.ndarray | None = None,
@@ -150,17 +152,23 @@ def plan_handover_motion(
                          check=False, min_distance_m=None)
     segments.append(lift)
     q_lift = lift.trajectory.value(lift.trajectory.end_time()).ravel()
-    # The pre-handover pose: backed off along the gripper's axis until the carried object
-    # clears the hand (IK from the handover solution, so the same arm branch).
+    # The pre-handover pose: backed off along the gripper's axis, and if need be lifted off
+    # the palm along its normal, until the carried object clears the hand (IK seeded from
+    # the handover solution, so the same arm branch).
     r = None
-    for distance in config.prehandover_distances_m:
-        X_prehand = _backed_off(X_WG_handover, distance)
-        r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
+    for lift_off in config.prehandover_lift_offs_m:
+        for distance in config.prehandover_distances_m:
+            X_prehand = _backed_off(X_WG_handover, distance)
+            X_prehand[:3, 3] += lift_off * np.asarray(palm_normal_W if palm_normal_W is not None else np.zeros(3))
+            r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
+            if r.success:
+                break
         if r.success:
             break
     if r is None or not r.success:
         raise PlanningError("pre-handover", "no pose backed off along the gripper's axis "
-                            f"({', '.join(f'{d * 100:.0f}' for d in config.prehandover_distances_m)} cm) "
+                            f"({', '.join(f'{d * 100:.0f}' for d in config.prehandover_distances_m)} cm) or lifted off the palm "
+                            f"({', '.join(f'{h * 100:.0f}' for h in config.prehandover_lift_offs_m)} cm) "
                             "where the carried object clears the hand")
     t0 = time.perf_counter()
     mid = np.array(X_prehand)

@@ -9,6 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from handover.grasping.matching import place_handover
+from handover.grasping.selection import SelectionConfig
 from handover.objects import load_object
 from handover.planning.handover_grasp import observed_hand_obstacles, select_handover_grasp
 from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
@@ -22,8 +23,11 @@ class GraspSelectionSystem(LeafSystem):
     (HandObservation, world), `object_pose_on_table` (RigidTransform X_WO).
     Output: `grasp_selection` (GraspSelection), from state."""
 
-    def __init__(self, mounting: FingerMounting | str, *, check_reach: bool = True, period_s: float = 0.05, seed: int = 0):
+    def __init__(self, mounting: FingerMounting | str, *, check_reach: bool = True, period_s: float = 0.05, seed: int = 0,
+                 selection: SelectionConfig = SelectionConfig(), avoid_usage_region: bool = True):
         super().__init__()
+        self._selection = selection
+        self._avoid_usage_region = avoid_usage_region
         self._mounting = FingerMounting(mounting)
         self._check_reach = check_reach
         self._seed = seed
@@ -54,7 +58,8 @@ class GraspSelectionSystem(LeafSystem):
             result = select_handover_grasp(
                 obj, imagined, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
                 real_hand_vertices_W=hand_surface, forearm_W=forearm,
-                check_reach=self._check_reach, seed=self._seed,
+                check_reach=self._check_reach, seed=self._seed, selection=self._selection,
+                avoid_usage_region=self._avoid_usage_region,
             ).selection
         state.get_mutable_abstract_state(self._result).set_value(result)
 

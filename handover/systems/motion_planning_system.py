@@ -64,7 +64,7 @@ class MotionPlanningSystem(LeafSystem):
                     object_model=load_object(self._object_id.Eval(context)),
                     X_WO_table=self._X_WO.Eval(context).GetAsMatrix4(), X_OG=selection.grasp.X_OG,
                     X_WG_handover=self._X_WG.Eval(context).GetAsMatrix4(), hand_vertices_W=hand_vertices,
-                    forearm_W=forearm, hand_center_W=real.frame.center_m, table_size_m=self._table[0],
+                    forearm_W=forearm, hand_center_W=real.frame.center_m, palm_normal_W=real.frame.palm_normal, table_size_m=self._table[0],
                     table_center_xy_m=self._table[1], q_handover_seed=selection.q_handover_rad, config=self._config,
                 )
                 result = MotionPlanResult(True, plan, planning_s=time.perf_counter() - t0)

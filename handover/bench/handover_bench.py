@@ -1,0 +1,368 @@
+"""`handover bench`: seeded handover episodes in simulation, scored like Table I of the
+paper and classified like the R2HandoverSim benchmark, plus one physics check of our own.
+
+An episode: the object on the table, the receiver's hand sampled from the seed (as the
+hand issue's sampler does), a request drawn from the intent development set for that
+object, the whole handover diagram simulated. It fails at the first check it fails:
+
+* stability — no fitting grasp, or the object slipped out of the gripper;
+* plan — no collision-free trajectory;
+* reach — the object did not arrive within 10 cm of the receiving point (12 cm out from
+  the palm along its normal);
+* affordance — for S1 tools, the gripper's contacts lie on the human-usage region;
+* safe — any robot contact with the receiver's hand or forearm;
+* held — the receiver no longer holds the object 1 s after the gripper opened and
+  the arm retreated (the object fell, or was never taken);
+* other stages (perception, intent, imagination) are named as themselves.
+
+Times: imagination, selection and planning are wall-clock computation; execution is
+simulated time from the first motion to the end of the release; total = computation +
+execution.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from handover.objects import OBJECT_IDS, S1_IDS, load_object
+from handover.types import Hand, Stage
+
+ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
+RECEIVING_POINT_OFFSET_M = 0.12
+REACH_TOLERANCE_M = 0.10
+HOLD_CHECK_S = 1.0
+MAX_EPISODE_S = 30.0
+
+
+@dataclass
+class EpisodeRecord:
+    object_id: str
+    hand: str
+    seed: int
+    ablation: str
+    utterance: str
+    success: bool = False
+    failure: str = ""  # the first check failed (stability, plan, reach, affordance, safe, held, or a stage)
+    reason: str = ""
+    task: str = ""
+    receiver_grasp_type: str = ""
+    stages: dict = field(default_factory=dict)
+    times_s: dict = field(default_factory=dict)
+    checks: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def pick_utterance(object_id: str, hand: Hand, rng: np.random.Generator) -> str:
+    """A request for ``object_id`` from the intent development set: one that names this
+    hand, or names none (the perceived hand decides)."""
+    from handover.intent.bench import load_devset
+
+    rows = [r for r in load_devset(split="dev") if r["object"] == object_id and (not r["hand_in_words"] or r["hand"] == hand.value)]
+    if not rows:
+        return f"Pass me the {object_id.replace('_', ' ')}"
+    return rows[int(rng.integers(len(rows)))]["utterance"]
+
+
+def _robot_touches_receiver(station, station_context, robot_geometries, receiver_geometries) -> bool:
+    query = station.GetOutputPort("sim.query_object").Eval(station_context)
+    for pair in query.ComputePointPairPenetration():
+        a, b = pair.id_A, pair.id_B
+        if (a in robot_geometries and b in receiver_geometries) or (b in robot_geometries and a in receiver_geometries):
+            return True
+    return False
+
+
+def run_episode(object_id: str, hand: str, seed: int, ablation: str = "none", imaginer=None, intent_backend=None,
+                record_html: str | None = None, utterance=None, recognizer=None, progress=None) -> EpisodeRecord:
+    """One seeded handover episode; never raises (a crash is recorded as the failure).
+    ``utterance``: an ``Utterance`` (text or audio) instead of a development-set request;
+    ``progress(stage, t_sim)`` is called at each new stage."""
+    from handover.types import Utterance
+
+    rng = np.random.default_rng(seed)
+    side = Hand(hand)
+    if utterance is None:
+        utterance = Utterance(seq=1, text=pick_utterance(object_id, side, rng))
+    said = utterance.text if utterance.text is not None else f"(audio {utterance.wav_path})"
+    rec = EpisodeRecord(object_id, side.value, seed, ablation, said)
+    try:
+        _run(rec, imaginer, intent_backend, record_html, utterance, recognizer, progress)
+    except Exception as e:  # noqa: BLE001  an episode never crashes the benchmark
+        rec.success, rec.failure, rec.reason = False, "crash", f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=4)}"
+    return rec
+
+
+def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, recognizer, progress) -> None:
+    from pydrake.systems.analysis import Simulator
+
+    from handover.diagrams.handover_diagram import MakeHandoverDiagram
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import sample_receiver_hand, sim_plant
+    from handover.grasping.selection import SelectionConfig
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = rec.object_id
+    scenario.receiver.side = rec.hand
+    scenario.receiver.seed = rec.seed
+    scenario.seed = rec.seed
+    scenario.validate()
+    true_hand = sample_receiver_hand(scenario)
+    rec.receiver_grasp_type = true_hand.grasp_type.value
+    strategy = {"no_hand_avoidance": "quality", "random_grasp": "random"}.get(rec.ablation, "objective")
+    meshcat = None
+    if record_html:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+    diagram = MakeHandoverDiagram(
+        scenario, meshcat=meshcat, imaginer=imaginer, intent_backend=intent_backend, recognizer=recognizer,
+        selection=SelectionConfig(strategy=strategy, seed=rec.seed), avoid_usage_region=rec.ablation != "no_usage_awareness")
+    station = diagram.GetSubsystemByName("station")
+    plant = sim_plant(station)
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("utterance").FixValue(context, utterance)
+    station_context = station.GetMyContextFromRoot(context)
+    plant_context = plant.GetMyContextFromRoot(context)
+    body = plant.GetBodyByName(f"{rec.object_id}_body")
+    inspector = station.GetOutputPort("sim.query_object").Eval(station_context).inspector()
+    robot = {g for name in ("ur5e", "gripper") for b in plant.GetBodyIndices(plant.GetModelInstanceByName(name))
+             for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
+    receiver = {g for b in plant.GetBodyIndices(plant.GetModelInstanceByName("receiver"))
+                for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
+    receiver |= {g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith("receiver_forearm")}
+    visualizer = station.GetSubsystemByName("meshcat_visualizer") if meshcat is not None else None
+    if visualizer is not None:
+        visualizer.StartRecording()
+    simulator.Initialize()
+    wall0 = time.perf_counter()
+    touched_receiver, release_pose, arrival_distance = False, None, None
+    receiving_point = true_hand.frame.center_m + RECEIVING_POINT_OFFSET_M * true_hand.frame.palm_normal
+    status = diagram.GetOutputPort("status").Eval(context)
+    last_stage = None
+    while context.get_time() < MAX_EPISODE_S:
+        simulator.AdvanceTo(context.get_time() + 0.05)
+        status = diagram.GetOutputPort("status").Eval(context)
+        if progress is not None and status.stage != last_stage:
+            progress(status, context.get_time())
+            last_stage = status.stage
+        if status.stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING):
+            touched_receiver |= _robot_touches_receiver(station, station_context, robot, receiver)
+        if status.stage == Stage.RELEASING and release_pose is None:
+            release_pose = body.EvalPoseInWorld(plant_context)
+            arrival_distance = float(np.linalg.norm(release_pose.translation() - receiving_point))
+        if status.finished:
+            break
+    if status.stage == Stage.DONE:
+        simulator.AdvanceTo(context.get_time() + HOLD_CHECK_S)
+    rec.times_s["sim_wall"] = time.perf_counter() - wall0
+    holding = bool(station.GetOutputPort("sim.receiver.holding").Eval(station_context)[0] > 0.5)
+    p_end = body.EvalPoseInWorld(plant_context).translation()
+    if visualizer is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+        with open(record_html, "w") as f:
+            f.write(meshcat.StaticHtml())
+
+    rec.task = status.task
+    rec.stages = dict(status.stage_times_s)
+    compute = dict(status.compute_s)
+    t_motion = status.stage_times_s.get(Stage.DELIVERING.value)
+    t_released = status.stage_times_s.get(Stage.RETREATING.value)
+    rec.times_s.update({
+        "imagination": compute.get("imagination", 0.0),
+        "selection": compute.get("selection", 0.0),
+        "planning": compute.get("planning", 0.0),
+        "intent": compute.get("intent", 0.0),
+        "execution": (t_released - t_motion) if (t_motion is not None and t_released is not None) else float("nan"),
+    })
+    rec.times_s["computation"] = sum(rec.times_s[k] for k in ("intent", "imagination", "selection", "planning"))
+    rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
+    rec.checks = {"arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
+                  "receiver_holding_after": holding, "object_height_after_m": float(p_end[2])}
+
+    # The first check failed, in the order of the module docstring.
+    failed_stage = status.failed_stage.value if status.failed_stage else ""
+    if status.stage == Stage.FAILED:
+        reason = status.reason
+        if failed_stage == Stage.SELECTING.value and ("width" in reason or "fits" in reason or "stability" in reason or "twist" in reason):
+            rec.failure = "stability"
+        elif failed_stage == Stage.DELIVERING.value and "slipped" in reason:
+            rec.failure = "stability"
+        elif failed_stage == Stage.PLANNING.value:
+            rec.failure = "plan"
+        elif failed_stage == Stage.SELECTING.value:
+            rec.failure = "reach" if "reach" in reason else "selection"
+        else:
+            rec.failure = failed_stage or "failed"
+        rec.reason = reason
+    elif status.stage != Stage.DONE:
+        rec.failure, rec.reason = "timeout", f"the episode did not finish in {MAX_EPISODE_S:.0f} s of simulation (at {status.stage.value})"
+    elif arrival_distance is None or arrival_distance > REACH_TOLERANCE_M:
+        rec.failure = "reach"
+        rec.reason = f"the object arrived {arrival_distance * 100:.0f} cm from the receiving point" if arrival_distance is not None else "no release"
+    elif rec.object_id in S1_IDS and _grasp_on_usage(diagram, context, rec.object_id):
+        rec.failure, rec.reason = "affordance", "the gripper held the tool by its human-usage region"
+    elif touched_receiver:
+        rec.failure, rec.reason = "safe", "the robot touched the receiver's hand or forearm"
+    elif not holding:
+        rec.failure, rec.reason = "held", f"the receiver was not holding the object {HOLD_CHECK_S:.0f} s after the release"
+    else:
+        rec.success = True
+
+
+def _grasp_on_usage(diagram, context, object_id: str) -> bool:
+    selection = diagram.GetOutputPort("grasp_selection").Eval(context)
+    if not selection.feasible:
+        return False
+    return bool(load_object(object_id).is_usage_point(selection.grasp.contact_points_O_m, 0.003).any())
+
+
+def _episode_args(objects, hands, trials, seed, ablations):
+    out = []
+    for ablation in ablations:
+        for object_id in objects:
+            for hand in hands:
+                for k in range(trials):
+                    out.append((object_id, hand, seed + 1000 * k + 17 * OBJECT_IDS.index(object_id) + (hand == "left"), ablation))
+    return out
+
+
+def _worker(args):
+    object_id, hand, seed, ablation, imagery = args
+    import torch
+
+    torch.set_num_threads(1)
+    return run_episode(object_id, hand, seed, ablation, imaginer=_worker_imaginer(imagery)).as_dict()
+
+
+_IMAGINERS: dict = {}
+
+
+def _worker_imaginer(imagery: str):
+    """One imaginer per process and source (the diffusion model loads once)."""
+    if imagery not in _IMAGINERS:
+        if imagery == "prior":
+            from handover.imagery.prior import PriorImaginer
+
+            _IMAGINERS[imagery] = PriorImaginer()
+        else:
+            from handover.imagery.imagine import HandImaginer
+
+            _IMAGINERS[imagery] = HandImaginer.load()
+    return _IMAGINERS[imagery]
+
+
+def summarise(records: list[dict]) -> dict:
+    """Per object and overall: success rate and median times; failures by check."""
+    out: dict = {"per_object": {}, "failures": {}}
+    by_object: dict[str, list[dict]] = {}
+    for r in records:
+        by_object.setdefault(r["object_id"], []).append(r)
+        if not r["success"]:
+            out["failures"][r["failure"]] = out["failures"].get(r["failure"], 0) + 1
+
+    def med(rows, key):
+        v = [r["times_s"].get(key, float("nan")) for r in rows if r["success"]]
+        v = [x for x in v if np.isfinite(x)]
+        return float(np.median(v)) if v else float("nan")
+
+    for object_id, rows in by_object.items():
+        out["per_object"][object_id] = {
+            "episodes": len(rows), "success_rate": float(np.mean([r["success"] for r in rows])),
+            **{f"{k}_s": med(rows, k) for k in ("imagination", "planning", "execution", "total")},
+            "failures": {f: sum(1 for r in rows if r["failure"] == f) for f in {r["failure"] for r in rows if not r["success"]}},
+        }
+    for subset, ids in (("S0", [o for o in OBJECT_IDS if o not in S1_IDS]), ("S1", list(S1_IDS))):
+        rows = [r for r in records if r["object_id"] in ids]
+        if rows:
+            out[f"{subset}_success_rate"] = float(np.mean([r["success"] for r in rows]))
+    out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
+    for k in ("imagination", "planning", "execution", "computation", "total"):
+        out[f"median_{k}_s"] = med(records, k)
+    return out
+
+
+def main_bench(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="handover bench", description="seeded handover episodes in simulation (Table I)")
+    p.add_argument("--objects", default="all", help="all, or ids separated by commas")
+    p.add_argument("--trials", type=int, default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--hand", choices=["left", "right", "both"], default="both")
+    p.add_argument("--ablations", default="none", help=f"none, all, or a comma list of {', '.join(ABLATIONS)}")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes")
+    p.add_argument("--imagery", choices=["diffusion", "prior"], default="diffusion", help="the imagined hand's source")
+    p.add_argument("--executor", choices=["process", "ray"], default="process", help="ray: run on a Ray cluster (RAY_ADDRESS, or a local one)")
+    p.add_argument("--json", dest="json_out", help="write every episode's record and the summary here")
+    a = p.parse_args(argv)
+    objects = list(OBJECT_IDS) if a.objects == "all" else a.objects.split(",")
+    bad = [o for o in objects if o not in OBJECT_IDS]
+    if bad:
+        print(f"handover bench: error: unknown object(s) {', '.join(bad)}; valid: {', '.join(OBJECT_IDS)}", file=sys.stderr)
+        return 2
+    ablations = list(ABLATIONS) if a.ablations == "all" else a.ablations.split(",")
+    if any(x not in ABLATIONS for x in ablations):
+        print(f"handover bench: error: ablations must be from {', '.join(ABLATIONS)}", file=sys.stderr)
+        return 2
+    if a.trials < 1 or a.workers < 1:
+        print("handover bench: error: --trials and --workers must be at least 1", file=sys.stderr)
+        return 2
+    hands = ["left", "right"] if a.hand == "both" else [a.hand]
+    jobs = [j + (a.imagery,) for j in _episode_args(objects, hands, a.trials, a.seed, ablations)]
+    records: list[dict] = []
+    t0 = time.perf_counter()
+
+    def progress(r):
+        records.append(r)
+        mark = "ok" if r["success"] else f"{r['failure']}: {r['reason'][:90]}"
+        print(f"[{len(records)}/{len(jobs)}] {r['ablation']:18s} {r['object_id']:15s} {r['hand']:5s} seed {r['seed']:5d}  {mark}",
+              file=sys.stderr, flush=True)
+
+    if a.executor == "ray":
+        try:
+            import ray
+        except ImportError:
+            print("handover bench: error: --executor ray needs the ray package (pip install 'ray[default]')", file=sys.stderr)
+            return 2
+        ray.init(ignore_reinit_error=True)
+        remote = ray.remote(_worker)
+        pending = [remote.remote(j) for j in jobs]
+        while pending:
+            done, pending = ray.wait(pending)
+            for ref in done:
+                progress(ray.get(ref))
+    elif a.workers > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(a.workers) as pool:
+            for r in pool.imap_unordered(_worker, jobs):
+                progress(r)
+    else:
+        for j in jobs:
+            progress(_worker(j))
+    summary = {"config": vars(a), "wall_s": time.perf_counter() - t0}
+    for ablation in ablations:
+        summary[ablation] = summarise([r for r in records if r["ablation"] == ablation])
+    base = summary.get("none", {}).get("success_rate")
+    for ablation in ablations:
+        if ablation != "none" and base is not None:
+            summary[ablation]["drop_vs_full"] = base - summary[ablation]["success_rate"]
+    if a.json_out:
+        with open(a.json_out, "w") as f:
+            json.dump({"summary": summary, "episodes": records}, f, indent=1, default=str)
+    for ablation in ablations:
+        s = summary[ablation]
+        print(f"{ablation}: success {s['success_rate'] * 100:.0f}% (S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
+              f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
+              f"planning {s['median_planning_s']:.2f} s, execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
+              f"failures {s['failures']}")
+    return 0

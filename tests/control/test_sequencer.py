@@ -1,0 +1,92 @@
+"""The handover's state machine with scripted stage answers: the happy path releases only
+when the receiver takes the load; faults end safely with a stated reason."""
+
+from types import SimpleNamespace
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+
+from handover.control.sequencer import HandoverSequence, SequencerInputs
+from handover.types import HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
+
+Q0 = np.zeros(6)
+Q1 = np.full(6, 0.2)
+
+
+def _plan():
+    line = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q0, Q1]))
+    back = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q1, Q0]))
+    return SimpleNamespace(delivery=line, delivery_s=1.0, retreat=back, retreat_s=1.0, t_close_start_s=0.3, t_close_end_s=0.5)
+
+
+class Script:
+    """Answers every request at once, like stages that take one tick."""
+
+    def __init__(self, found=True, intent_ok=True, weight_taken_at=None, width=0.02):
+        self.found, self.intent_ok, self.weight_taken_at, self.width = found, intent_ok, weight_taken_at, width
+
+    def inputs(self, seq: HandoverSequence, t: float, q) -> SequencerInputs:
+        o = seq.out
+        intent = IntentResult(task="Pass the hammer to the right hand of human" if self.intent_ok else "", object_id="hammer",
+                              hand=Hand.RIGHT, confidence=0.9, clarify=None if self.intent_ok else "Which object?")
+        load = -11.8 - 5.9
+        if self.weight_taken_at is not None and t >= self.weight_taken_at:
+            load = -11.8
+        return SequencerInputs(
+            t=t, utterance_seq=1,
+            perception_answered=o.perception_request, hand_observation=HandObservation(found=self.found, reason="no hand in view"),
+            intent_answered=o.intent_request, intent=intent,
+            imagination_answered=o.imagination_request, imagination=Imagination(True, intent.task, timings_s={"total": 0.05}),
+            selection_answered=o.selection_request, selection=GraspSelection(True, timings_s={"total_s": 0.02}),
+            planning_answered=o.planning_request, motion=MotionPlanResult(True, _plan(), planning_s=0.3),
+            q=q, v=np.zeros(6), wrench=np.array([0.0, 0.0, load, 0, 0, 0]), gripper_width_m=self.width,
+        )
+
+
+def _run(script, until=15.0):
+    seq = HandoverSequence(Q0, 0.039, 0.001, lambda _: 0.6, lambda _: 100.0)
+    t, q, widths = 0.0, Q0.copy(), []
+    while t < until and not seq.status.finished:
+        out = seq.step(script.inputs(seq, t, q))
+        q = out.q_command.copy()  # a perfect arm
+        widths.append((t, seq.status.stage, out.gripper_width_m))
+        t = round(t + 0.01, 6)
+    return seq, widths
+
+
+def test_happy_path_releases_only_after_the_receiver_takes_the_load():
+    seq, widths = _run(Script(weight_taken_at=3.0))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    times = seq.status.stage_times_s
+    assert list(times)[:6] == ["listening", "perceiving", "intent", "imagining", "selecting", "planning"]
+    assert times["releasing"] >= 3.1  # not before the load moved to the hand
+    closed_during_wait = [w for t, s, w in widths if s == Stage.WAITING_FOR_GRIP]
+    assert closed_during_wait and max(closed_during_wait) < 0.002
+    assert seq.status.compute_s["planning"] == 0.3
+
+
+def test_a_receiver_that_never_grips_gets_the_object_taken_back():
+    seq, widths = _run(Script(weight_taken_at=None))
+    assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.WAITING_FOR_GRIP
+    assert "did not take" in seq.status.reason and not seq.status.released
+    # The gripper never opened after closing on the object.
+    after_close = [w for t, s, w in widths if s in (Stage.WAITING_FOR_GRIP, Stage.RETREATING)]
+    assert max(after_close) < 0.002
+
+
+def test_a_perception_dropout_fails_before_the_robot_moves():
+    seq, widths = _run(Script(found=False))
+    assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.PERCEIVING
+    assert "no receiving hand seen after 3 looks" in seq.status.reason
+    assert np.allclose(seq.out.q_command, Q0)
+
+
+def test_an_ambiguous_request_fails_at_the_intent_with_the_question():
+    seq, _ = _run(Script(intent_ok=False))
+    assert seq.status.failed_stage == Stage.INTENT and "Which object?" in seq.status.reason
+    assert np.allclose(seq.out.q_command, Q0)
+
+
+def test_an_empty_gripper_stops_the_delivery():
+    seq, _ = _run(Script(width=0.0005))
+    assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason

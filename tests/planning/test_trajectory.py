@@ -1,0 +1,82 @@
+"""Trajectory optimisation for the UR5e: collision-free transits within the limits, straight
+approaches, and the slow zone near the person."""
+
+import numpy as np
+import pytest
+
+from handover.hand import sample_receiving_hand
+from handover.planning.arm_model import ArmModel
+from handover.planning.handover_grasp import hand_obstacle_spheres
+from handover.planning.trajectory import (
+    MotionLimits,
+    PlanningError,
+    dense_samples,
+    limit_speed_near,
+    max_tcp_speed_near,
+    plan_straight,
+    plan_transit,
+)
+
+HOME = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
+
+
+@pytest.fixture(scope="module")
+def world():
+    hand = sample_receiving_hand(0, side="right", beta=np.zeros(10))
+    arm = ArmModel("inward", sphere_obstacles_W=hand_obstacle_spheres(hand.vertices_W_m),
+                   capsule_obstacles_W=((hand.pose.translation_m, hand.elbow_W_m, 0.035),))
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])  # pointing down
+    X[:3, 3] = [0.2, -0.45, 0.15]
+    goal = arm.solve_ik(X, arm.seed_towards(HOME, X[:3, 3]))
+    assert goal.success
+    return arm, hand, X, goal.q
+
+
+def test_transit_is_collision_free_and_within_the_limits(world):
+    arm, _, _, q_goal = world
+    limits = MotionLimits()
+    seg = plan_transit(arm, "transit", HOME, q_goal, limits)
+    ts, qs = dense_samples(seg.trajectory, 0.005)
+    np.testing.assert_allclose(qs[:, 0], HOME, atol=1e-6)
+    np.testing.assert_allclose(qs[:, -1], q_goal, atol=1e-4)
+    v = np.diff(qs, axis=1) / np.diff(ts)
+    assert np.all(np.abs(v) <= limits.velocity_rad_s[:, None] * 1.05)
+    assert min(arm.min_distance_m(q) for q in qs.T[::4]) >= limits.check_clearance_m
+    assert seg.duration_s < 4.0
+
+
+def test_straight_approach_keeps_the_tcp_on_the_line(world):
+    arm, _, X, q_goal = world
+    X_low = X.copy()
+    X_low[2, 3] -= 0.08
+    seg = plan_straight(arm, "approach", q_goal, X_low)
+    _, qs = dense_samples(seg.trajectory, 0.01)
+    p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
+    off_line = np.linalg.norm(p[:, :2] - X[:2, 3], axis=1)
+    assert off_line.max() < 0.003 and abs(p[-1, 2] - X_low[2, 3]) < 1e-3
+
+
+def test_the_tcp_slows_to_a_quarter_metre_per_second_near_the_hand(world):
+    arm, hand, _, q_goal = world
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    X[:3, 3] = hand.frame.center_m + np.array([-0.12, 0.0, 0.10])
+    near = arm.solve_ik(X, arm.seed_towards(HOME, X[:3, 3]), min_distance_m=0.01)
+    assert near.success
+    seg = plan_transit(arm, "to the hand", q_goal, near.q)
+    slowed = limit_speed_near(arm, seg, hand.frame.center_m)
+    assert max_tcp_speed_near(arm, slowed.trajectory, hand.frame.center_m) <= 0.25 * 1.05
+    assert slowed.duration_s >= seg.duration_s
+
+
+def test_a_goal_inside_an_obstacle_is_refused_with_the_reason(world):
+    arm, hand, _, _ = world
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    X[:3, 3] = [0.45, 0.0, -0.05]  # below the table top
+    bad = arm.solve_ik(X, HOME, min_distance_m=None)
+    q = bad.q if bad.success else HOME + 0.3
+    with pytest.raises(PlanningError) as e:
+        plan_transit(arm, "into the table", HOME, q)
+    assert "into the table" in str(e.value)
