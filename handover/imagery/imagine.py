@@ -55,7 +55,7 @@ class HandImaginer:
     """The trained CVAE and denoiser with their sampler and refiner (CPU, float32)."""
 
     def __init__(self, checkpoint: dict, path: Path | None = None, sampling_steps: int = DEFAULT_SAMPLING_STEPS,
-                 refine: RefineConfig = RefineConfig()):
+                 refine: RefineConfig = RefineConfig(), oversample: float = 2.0):
         net_cfg = NetworkConfig(**checkpoint["train_config"]["network"])
         self.train_config = checkpoint["train_config"]
         self.trained_objects = tuple(checkpoint["trained_objects"])
@@ -70,6 +70,7 @@ class HandImaginer:
         self.object_tokens = net_cfg.object_tokens
         self.sampling_steps = sampling_steps
         self.refine_config = refine
+        self.oversample = float(oversample)
         self.path = path
 
     @classmethod
@@ -120,7 +121,9 @@ class HandImaginer:
         pick = rng.choice(n, self.cloud_points, replace=n < self.cloud_points)
         pts, nrm = np.asarray(cloud.points_O_m)[pick], np.asarray(cloud.normals_O)[pick]
         x, centroid = object_cloud_tensor(pts, nrm)
-        k = samples
+        # Imagine more than asked and keep the best (least penetration, most contact on
+        # the usage region): a cheap way to trade a little time for reliability.
+        k = max(samples, int(np.ceil(samples * self.oversample)))
         if grasp_type is None:
             types = [GRASP_TYPES[(i + seed) % 3] for i in range(k)]
         else:
@@ -151,8 +154,16 @@ class HandImaginer:
         t0 = time.perf_counter()
         contact_np = contact.numpy()
         if refine:
+            # The refiner sees the whole cloud (finer than the networks' subsample); the
+            # contact map is carried over to it by nearest point.
+            n_ref = min(len(cloud.points_O_m), self.refine_config.cloud_points)
+            keep = np.sort(rng.choice(len(cloud.points_O_m), n_ref, replace=False))
+            full_pts, full_nrm = np.asarray(cloud.points_O_m, float)[keep], np.asarray(cloud.normals_O, float)[keep]
+            nn = torch.cdist(torch.as_tensor(full_pts, dtype=torch.float32), torch.as_tensor(pts, dtype=torch.float32)).argmin(-1).numpy()
+            usage_mask = (np.asarray(cloud.usage_mask, bool)[keep]
+                          if cloud.usage_mask is not None and len(cloud.usage_mask) == len(cloud.points_O_m) else None)
             with torch.enable_grad():
-                theta, trans = refine_hands(side, theta, trans, pts, nrm, contact_np, self.refine_config)
+                theta, trans = refine_hands(side, theta, trans, full_pts, full_nrm, contact_np[:, nn], self.refine_config, usage_mask)
         else:
             from handover.hand import clamp_pose
 
@@ -161,16 +172,22 @@ class HandImaginer:
 
         model = get_hand_model(side)
         hands, scores = [], []
+        usage_full = (np.asarray(cloud.usage_mask, bool) if cloud.usage_mask is not None
+                      and len(cloud.usage_mask) == len(cloud.points_O_m) and np.any(cloud.usage_mask) else None)
+        cloud_pts = torch.as_tensor(cloud.points_O_m, dtype=torch.float32)
+        cloud_nrm = torch.as_tensor(cloud.normals_O, dtype=torch.float32)
         for i in range(k):
             pose = HandPose(side=side, theta_rad=theta[i], translation_m=trans[i])
             verts, kps = model.pose_hand(pose)
-            sd, _ = cloud_signed_distance(torch.as_tensor(verts[None], dtype=torch.float32),
-                                          torch.as_tensor(pts, dtype=torch.float32), torch.as_tensor(nrm, dtype=torch.float32))
-            sd = sd[0].numpy()
-            scores.append((max(0.0, -float(sd.min())), -int((np.abs(sd) < 0.005).sum())))
+            sd, nearest = cloud_signed_distance(torch.as_tensor(verts[None], dtype=torch.float32), cloud_pts, cloud_nrm)
+            sd, nearest = sd[0].numpy(), nearest[0].numpy()
+            touching = np.abs(sd) < 0.005
+            share = float(usage_full[nearest[touching]].mean()) if usage_full is not None and touching.any() else 0.0
+            pen = max(0.0, -float(sd.min()))
+            scores.append((pen > 0.004, -round(share, 1), round(pen, 3), -int(touching.sum())))
             hands.append(ImaginedHand(side=side, pose_O=pose, vertices_O_m=verts, keypoints_O_m=kps,
                                       frame_O=compute_hand_frame(verts, kps, side), source="diffusion"))
-        order = sorted(range(k), key=lambda i: (round(scores[i][0], 3), scores[i][1]))
+        order = sorted(range(k), key=lambda i: scores[i])[:samples]
         total = time.perf_counter() - t_start
         return Imagination(
             ok=True,
@@ -181,5 +198,5 @@ class HandImaginer:
             hands=tuple(hands[i] for i in order),
             contact_probability=contact_np[order],
             timings_s={"text": t_text, "contact": t_contact, "denoise": t_denoise, "refine": t_refine, "total": total,
-                       "per_sample": total / k},
+                       "per_sample": total / samples, "imagined": k},
         )

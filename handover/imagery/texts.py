@@ -24,7 +24,6 @@ PARAPHRASES: tuple[str, ...] = (
     "I'll take the {o} with my {h} hand",
 )
 
-_HAND_RE = re.compile(r"\b(left|right)\b(?:\s+hand|-hand)", re.IGNORECASE)
 _SIDE_WORD_RE = re.compile(r"\b(left|right)\b", re.IGNORECASE)
 
 
@@ -36,13 +35,11 @@ def task_texts(object_id: str, side: Hand | str) -> list[str]:
 
 def hand_in_text(text: str) -> Hand | None:
     """The hand a task text names ("... left hand ..."), or None when it names none or
-    names both."""
-    found = {m.group(1).lower() for m in _HAND_RE.finditer(text)}
-    if not found:
-        found = {m.group(1).lower() for m in _SIDE_WORD_RE.finditer(text)}
-    if len(found) != 1:
+    mentions both sides (ambiguous: the caller falls back to the perceived hand or asks)."""
+    words = {m.group(1).lower() for m in _SIDE_WORD_RE.finditer(text)}
+    if len(words) != 1:
         return None
-    return Hand(found.pop())
+    return Hand(words.pop())
 
 
 def object_in_text(text: str) -> str | None:

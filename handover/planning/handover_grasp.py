@@ -20,6 +20,7 @@ from handover.planning.arm_model import ArmModel
 from handover.planning.pick import grip_force_for_mass_n, gravity_torque_margin
 
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
+MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
@@ -101,9 +102,11 @@ def select_handover_grasp(
         com = np.asarray(object_model.com_O_m)
         holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
                           for g in candidates])
+        # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
+        holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
         n_twist = int((pickable & ~holds).sum())
         if n_twist:
-            rejected["would twist out of the grip when lifted (stability)"] = n_twist
+            rejected["would twist or slide out of the grip when lifted (stability)"] = n_twist
         pickable &= holds
         pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
     else:

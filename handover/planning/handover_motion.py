@@ -10,6 +10,7 @@ motion.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -40,6 +41,7 @@ class HandoverMotionConfig:
     retreat_distance_m: float = 0.10
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
+    carry_acceleration_rad_s2: float = 3.0
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
@@ -175,7 +177,9 @@ def plan_handover_motion(
     mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
     mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
     carry_via = _waypoints(arm_carry, [mid, X_lift], r.q)
-    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, lim, via_candidates=(None, *carry_via))
+    # Carrying: gentler accelerations, so the grip does not have to fight the object's inertia.
+    carry_limits = dataclasses.replace(lim, acceleration_rad_s2=config.carry_acceleration_rad_s2)
+    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=(None, *carry_via))
     timings["carry"] = time.perf_counter() - t0
     segments.append(carry)
     # Into the hand: the object enters the receiver's grasp, so only the robot itself is

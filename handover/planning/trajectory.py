@@ -241,7 +241,7 @@ def plan_straight(
 
 def hold_segment(name: str, q: np.ndarray, duration_s: float) -> Segment:
     q = np.asarray(q, float)
-    return Segment(name, PiecewisePolynomial.ZeroOrderHold([0.0, duration_s], np.column_stack([q, q])))
+    return Segment(name, PiecewisePolynomial.FirstOrderHold([0.0, duration_s], np.column_stack([q, q])))
 
 
 def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> Segment:
@@ -276,15 +276,19 @@ def max_tcp_speed_near(arm: ArmModel, traj, p_W_hand: np.ndarray, limits: Motion
 
 
 def concatenate(segments: list[Segment]) -> tuple[PiecewisePolynomial, list[tuple[str, float, float]]]:
-    """One arm trajectory from consecutive segments, and (name, start, end) of each."""
+    """One arm trajectory from consecutive segments (their own cubic pieces, shifted in
+    time, so velocities stay continuous), and (name, start, end) of each."""
     pieces, spans, t = [], [], 0.0
     for seg in segments:
-        ts, qs = dense_samples(seg.trajectory, 0.01)
-        pieces.append((ts - ts[0] + t, qs))
+        traj = seg.trajectory
+        if traj.get_number_of_segments() == 0 or seg.duration_s <= 1e-9:
+            continue
+        shifted = traj.Clone()
+        shifted.shiftRight(t - traj.start_time())
+        pieces.append(shifted)
         spans.append((seg.name, t, t + seg.duration_s))
         t += seg.duration_s
-    times = np.concatenate([p[0] if k == 0 else p[0][1:] for k, p in enumerate(pieces)])
-    qs = np.concatenate([p[1] if k == 0 else p[1][:, 1:] for k, p in enumerate(pieces)], axis=1)
-    # Remove duplicate times at segment joins (holds of zero length).
-    keep = np.concatenate([[True], np.diff(times) > 1e-6])
-    return PiecewisePolynomial.FirstOrderHold(times[keep], qs[:, keep]), spans
+    out = pieces[0]
+    for p in pieces[1:]:
+        out.ConcatenateInTime(p)
+    return out, spans
