@@ -159,7 +159,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             touched_receiver |= _robot_touches_receiver(station, station_context, robot, receiver)
         if status.stage == Stage.RELEASING and release_pose is None:
             release_pose = body.EvalPoseInWorld(plant_context)
-            arrival_distance = float(np.linalg.norm(release_pose.translation() - receiving_point))
+            com_W = release_pose.multiply(np.asarray(load_object(rec.object_id).com_O_m))
+            arrival_distance = float(np.linalg.norm(com_W - receiving_point))
         if status.finished:
             break
     if status.stage == Stage.DONE:

@@ -158,7 +158,7 @@ def main_imagine_bench(argv=None) -> int:
             "seconds_per_sample_median", "diversity_keypoints_cm", "samples_with_contact_share")
     print(f"{'':34s}" + "".join(f"{k[:16]:>18s}" for k in keys))
     for name, row in results.items():
-        if isinstance(row, dict) and "samples" in row:
+        if isinstance(row, dict) and "penetration_le_5mm_share" in row:
             print(f"{name:34s}" + "".join(f"{row.get(k, float('nan')):18.3f}" for k in keys))
     if a.json:
         with open(a.json, "w") as f:

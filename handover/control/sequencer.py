@@ -35,6 +35,7 @@ class SequencerConfig:
     grip_load_share: float = 0.5  # the receiver carries half the weight ...
     grip_min_force_n: float = 3.0  # ... and at least this much (the arm creeps by ~1 N)
     grip_hold_s: float = 0.10  # for this long
+    pull_force_n: float = 5.0  # or pulls sideways this hard
     release_s: float = 0.4  # the 2FG7 opens ~15 mm in this time
     settle_s: float = 0.3  # after the retreat, before "done"
     empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
@@ -222,7 +223,10 @@ class HandoverSequence:
                     m.wrench_base = np.mean(m.wrench_samples, axis=0) if m.wrench_samples else w
                 weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
                 threshold = max(self.cfg.grip_min_force_n, self.cfg.grip_load_share * weight)
-                taken = np.linalg.norm(w - m.wrench_base) >= threshold
+                # The receiver takes the load: the weight the flange carries drops (Fz,
+                # negative down, rises), or the person pulls the object away.
+                change = w - m.wrench_base
+                taken = change[2] >= threshold or np.linalg.norm(change[:2]) >= max(self.cfg.pull_force_n, weight)
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

@@ -43,7 +43,7 @@ class MotionLimits:
     near_hand_tcp_speed_m_s: float = 0.25
     near_hand_radius_m: float = 0.30
     min_clearance_m: float = 0.01
-    check_clearance_m: float = 0.004  # the dense check after solving tolerates a little less
+    check_clearance_m: float = 0.002  # the dense check after solving tolerates a little less
     approach_tcp_speed_m_s: float = 0.20
 
     @property

@@ -1,0 +1,72 @@
+"""The end-to-end handover diagram: built from a scenario in simulation and against the
+hardware's ports, and a short seeded benchmark subset whose every episode ends with a
+classified record."""
+
+import json
+
+import pytest
+
+from handover.bench.handover_bench import ABLATIONS, run_episode, summarise
+from handover.cli import main as cli_main
+from handover.diagrams.handover_diagram import MakeHandoverDiagram, known_object_box_W
+from handover.diagrams.scenario import load_scenario, scenario_path
+from handover.imagery.prior import PriorImaginer
+
+FAILURE_CLASSES = {"stability", "plan", "reach", "affordance", "safe", "held", "selection", "perceiving", "intent",
+                   "imagining", "timeout", "crash", ""}
+
+
+def test_the_diagram_wires_every_stage_to_the_station_by_port_name():
+    scenario = load_scenario(scenario_path("handover"))
+    diagram = MakeHandoverDiagram(scenario, imaginer=PriorImaginer())
+    names = {diagram.GetSubsystemByName(n).get_name() for n in
+             ("station", "perception", "intent", "imagination", "grasp_selection", "matching", "motion_planning", "sequencer")}
+    assert len(names) == 8
+    assert diagram.HasInputPort("utterance") and diagram.HasOutputPort("status")
+    lo, hi = known_object_box_W(scenario)
+    assert lo[2] < 0.0 < hi[2]  # the object's box reaches the table
+
+
+def test_the_same_call_builds_against_the_hardware_ports():
+    import numpy as np
+
+    from handover.diagrams.hardware_station import stop_hardware_station
+    from handover.diagrams.station import HardwareClients
+    from handover.systems.hardware.fakes import FakeComputeBox, FakeRs, FakeRtdeControl, FakeRtdeReceive
+
+    depth = np.full((480, 640), 900, dtype=np.uint16)
+    color = np.zeros((480, 640, 3), dtype=np.uint8)
+    rtde, box = (FakeRtdeControl(), FakeRtdeReceive()), FakeComputeBox()
+    clients = HardwareClients(rtde_factory=lambda ip: rtde, xmlrpc_proxy_factory=lambda url: box,
+                              realsense_module=FakeRs(depth, color, device_serials=("",)))
+    scenario = load_scenario(scenario_path("hardware"))
+    diagram = MakeHandoverDiagram(scenario, hardware=True, imaginer=PriorImaginer(), hardware_clients=clients)
+    try:
+        assert "hardware" in diagram.get_name()
+        assert diagram.HasInputPort("utterance") and diagram.HasOutputPort("status")
+    finally:
+        stop_hardware_station(diagram.GetSubsystemByName("station"))
+
+
+def test_a_seeded_benchmark_episode_ends_with_a_complete_classified_record():
+    record = run_episode("knife", "left", 3, imaginer=PriorImaginer())
+    d = record.as_dict()
+    assert d["failure"] in FAILURE_CLASSES, d
+    assert d["success"] == (d["failure"] == "")
+    assert d["utterance"] and d["stages"].get("listening") == 0.0
+    if not d["success"]:
+        assert d["reason"], "every failure says why"
+    s = summarise([d])
+    assert set(s["per_object"]) == {"knife"} and 0.0 <= s["success_rate"] <= 1.0
+
+
+def test_bench_refuses_unknown_objects_and_ablations(capsys):
+    assert cli_main(["bench", "--objects", "spoon", "--trials", "1"]) == 2
+    assert "spoon" in capsys.readouterr().err
+    assert cli_main(["bench", "--objects", "knife", "--ablations", "nothing"]) == 2
+    assert ABLATIONS[0] == "none"
+
+
+def test_run_refuses_an_unknown_object(capsys):
+    assert cli_main(["run", "--object", "spoon"]) == 2
+    assert "valid" in capsys.readouterr().err
