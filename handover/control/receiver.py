@@ -40,7 +40,7 @@ def digit_of_joint(hand_joint: int) -> str:
 
 
 def settle_on_contact(
-    targets: np.ndarray, q_now: np.ndarray, touching_digits: set[str], frozen: np.ndarray, squeeze_rad: float = 0.35
+    targets: np.ndarray, q_now: np.ndarray, touching_digits: set[str], frozen: np.ndarray, squeeze_rad: float = 0.12
 ) -> np.ndarray:
     """A person's fingers stop where they meet the object and press on: once a digit
     touches, its flexion targets freeze a little past where the joints are now."""
