@@ -114,16 +114,29 @@ def _cmd_grasps(args) -> int:
     mounting = args.mounting or scenario.gripper_mounting
     scenario.gripper_mounting = mounting
     scenario.validate()
-    t0 = time.perf_counter()
-    imagined = prior_imagined_hand(obj, args.hand)
-    t_imagine = time.perf_counter() - t0
     # The real receiving hand: one the simulated receiver would hold out, from the seed.
     real = sample_receiving_hand(np.random.default_rng(args.seed), side=args.hand, beta=np.zeros(10))
     forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
-    result = select_handover_grasp(
-        obj, imagined, real.frame, mounting, object_pose_on_table(scenario).GetAsMatrix4(),
-        real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
-    )
+    t0 = time.perf_counter()
+    if args.imagery == "prior":
+        hands = [prior_imagined_hand(obj, args.hand, real.grasp_type)]
+    else:
+        from handover.imagery.imagine import HandImaginer
+        from handover.intent.text import render_task
+        from handover.types import Hand
+
+        imagination = HandImaginer.load().imagine(render_task(obj.id, Hand(args.hand)), obj.sample_point_cloud(1024, args.seed),
+                                                  samples=4, seed=args.seed, grasp_type=real.grasp_type)
+        hands = list(imagination.hands)
+    t_imagine = time.perf_counter() - t0
+    # The imagined hands best first: the first for which a grasp is feasible is kept.
+    for imagined in hands:
+        result = select_handover_grasp(
+            obj, imagined, real.frame, mounting, object_pose_on_table(scenario).GetAsMatrix4(),
+            real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
+        )
+        if result.selection.feasible:
+            break
     sel = result.selection
     out = {
         "object": obj.id,
@@ -224,6 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     grasps.add_argument("--hand", choices=["left", "right"], required=True)
     grasps.add_argument("--mounting", choices=["inward", "outward"])
     grasps.add_argument("--seed", type=int, default=0, help="seed of the receiving hand's pose")
+    grasps.add_argument("--imagery", choices=["diffusion", "prior"], default="diffusion", help="the imagined hand's source")
     grasps.add_argument("--json", action="store_true")
     grasps.set_defaults(func=_cmd_grasps)
 

@@ -12,6 +12,7 @@ from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig
 from handover.objects import load_object
 from handover.planning.handover_grasp import observed_hand_obstacles, select_handover_grasp
+from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
 
 
@@ -26,28 +27,20 @@ class GraspSelectionSystem(LeafSystem):
     def __init__(self, mounting: FingerMounting | str, *, check_reach: bool = True, period_s: float = 0.05, seed: int = 0,
                  selection: SelectionConfig = SelectionConfig(), avoid_usage_region: bool = True):
         super().__init__()
+        self._gate = RequestGate(self, self._update, period_s)
         self._selection = selection
         self._avoid_usage_region = avoid_usage_region
         self._mounting = FingerMounting(mounting)
         self._check_reach = check_reach
         self._seed = seed
-        self._request = self.DeclareVectorInputPort("request", 1)
         self._object_id = self.DeclareAbstractInputPort("object_id", AbstractValue.Make(""))
         self._imagined = self.DeclareAbstractInputPort("imagined_hand", AbstractValue.Make(_placeholder_hand()))
         self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
         self._X_WO = self.DeclareAbstractInputPort("object_pose_on_table", AbstractValue.Make(RigidTransform()))
         self._result = self.DeclareAbstractState(AbstractValue.Make(GraspSelection(False, reason="no request yet")))
-        self._seen = self.DeclareDiscreteState([-1.0])
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("grasp_selection", self._result)
-        self.DeclareStateOutputPort("answered", self._seen)  # the request the selection answers
 
-    def _update(self, context, state):
-        seq = self._request.Eval(context)[0]
-        if seq == context.get_discrete_state(self._seen).GetAtIndex(0):
-            return
-        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+    def _update(self, context, state, seq):
         real: HandObservation = self._real.Eval(context)
         if not real.found or real.frame is None:
             result = GraspSelection(False, reason=f"no feasible grasp: no receiving hand seen ({real.reason or 'no observation'})")

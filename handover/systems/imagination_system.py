@@ -16,6 +16,7 @@ from pydrake.systems.framework import LeafSystem
 
 from handover.hand import nearest_receiving_type
 from handover.imagery.imagine import ImageryInputError
+from handover.systems.requests import RequestGate
 from handover.types import HandObservation, Imagination, ObjectPointCloud
 
 
@@ -29,6 +30,7 @@ class ImaginationSystem(LeafSystem):
         grasp_type) -> Imagination`` — the shipped diffusion model (default), the
         ``PriorImaginer`` baseline, or a user's own (e.g. Text2HOI with MANO)."""
         super().__init__()
+        self._gate = RequestGate(self, self._update, period_s)
         if imaginer is None:
             from handover.imagery.imagine import HandImaginer
 
@@ -36,7 +38,6 @@ class ImaginationSystem(LeafSystem):
         self._imaginer = imaginer
         self._samples = samples
         self._seed = seed
-        self._request = self.DeclareVectorInputPort("request", 1)
         self._task = self.DeclareAbstractInputPort("task", AbstractValue.Make(""))
         self._cloud = self.DeclareAbstractInputPort("object_cloud", AbstractValue.Make(_empty_cloud()))
         self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
@@ -45,18 +46,10 @@ class ImaginationSystem(LeafSystem):
         self._placeholder = _placeholder_hand()
         self._result = self.DeclareAbstractState(AbstractValue.Make(Imagination(False, "", reason="no request yet")))
         self._best = self.DeclareAbstractState(AbstractValue.Make(self._placeholder))
-        self._seen = self.DeclareDiscreteState([-1.0])
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("imagination", self._result)
         self.DeclareStateOutputPort("imagined_hand", self._best)
-        self.DeclareStateOutputPort("answered", self._seen)  # the request the imagination answers
 
-    def _update(self, context, state):
-        seq = self._request.Eval(context)[0]
-        if seq == context.get_discrete_state(self._seen).GetAtIndex(0):
-            return
-        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+    def _update(self, context, state, seq):
         task = self._task.Eval(context)
         real: HandObservation = self._real.Eval(context)
         perceived_side = real.side if real.found else None

@@ -21,6 +21,7 @@ from handover.objects import load_object
 from handover.planning.handover_grasp import observed_hand_obstacles
 from handover.planning.handover_motion import HandoverMotionConfig, plan_handover_motion
 from handover.planning.trajectory import PlanningError
+from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, MotionPlanResult
 
 
@@ -28,11 +29,11 @@ class MotionPlanningSystem(LeafSystem):
     def __init__(self, mounting: FingerMounting | str, q_home, *, table_size_m=(1.4, 1.2, 0.05),
                  table_center_xy_m=(0.35, 0.0), config: HandoverMotionConfig = HandoverMotionConfig(), period_s: float = 0.05):
         super().__init__()
+        self._gate = RequestGate(self, self._update, period_s)
         self._mounting = FingerMounting(mounting)
         self._q_home = np.asarray(q_home, float)
         self._table = (tuple(table_size_m), tuple(table_center_xy_m))
         self._config = config
-        self._request = self.DeclareVectorInputPort("request", 1)
         self._object_id = self.DeclareAbstractInputPort("object_id", AbstractValue.Make(""))
         self._X_WO = self.DeclareAbstractInputPort("object_pose_on_table", AbstractValue.Make(RigidTransform()))
         self._selection = self.DeclareAbstractInputPort("grasp_selection", AbstractValue.Make(GraspSelection(False)))
@@ -40,17 +41,9 @@ class MotionPlanningSystem(LeafSystem):
         self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
         self._state = self.DeclareVectorInputPort("ur5e.state_estimated", 12)
         self._result = self.DeclareAbstractState(AbstractValue.Make(MotionPlanResult(False, reason="no request yet")))
-        self._seen = self.DeclareDiscreteState([-1.0])
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("motion_plan", self._result)
-        self.DeclareStateOutputPort("answered", self._seen)
 
-    def _update(self, context, state):
-        seq = self._request.Eval(context)[0]
-        if seq == context.get_discrete_state(self._seen).GetAtIndex(0):
-            return
-        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+    def _update(self, context, state, seq):
         t0 = time.perf_counter()
         selection: GraspSelection = self._selection.Eval(context)
         real: HandObservation = self._real.Eval(context)
