@@ -199,10 +199,15 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             rec.failure = "stability"
         elif failed_stage == Stage.DELIVERING.value and "slipped" in reason:
             rec.failure = "stability"
+        elif failed_stage == Stage.DELIVERING.value:
+            rec.failure = "safe" if touched_receiver else "plan"  # the arm ran into something
         elif failed_stage == Stage.PLANNING.value:
             rec.failure = "plan"
         elif failed_stage == Stage.SELECTING.value:
-            rec.failure = "reach" if "reach" in reason else "selection"
+            # No grasp keeps 2 cm from the hand: it would touch the person.
+            rec.failure = "reach" if "reach" in reason else "safe" if "clears the hand" in reason else "selection"
+        elif failed_stage == Stage.WAITING_FOR_GRIP.value:
+            rec.failure = "held"  # the receiver never took the object
         else:
             rec.failure = failed_stage or "failed"
         rec.reason = reason
