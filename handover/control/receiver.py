@@ -68,6 +68,12 @@ class ReceiverGrip:
         return self.q_receive + s * (self.q_closed - self.q_receive)
 
 
-def is_holding(hand_bodies_touching_object: int, palm_touching: bool) -> bool:
-    """A hold: the object rests against the palm and a finger, or between two fingers."""
-    return hand_bodies_touching_object >= 2 and (palm_touching or hand_bodies_touching_object >= 3)
+def is_holding(hand_bodies_touching_object: int, palm_touching: bool, digits_touching: set[str] | None = None) -> bool:
+    """A hold: the object rests against the palm and a finger, is pinched between the
+    thumb and a finger, or lies between three hand segments."""
+    digits = set(digits_touching or ()) - {"", "palm"}
+    if palm_touching and digits:
+        return True
+    if "thumb" in digits and len(digits) >= 2:
+        return True
+    return hand_bodies_touching_object >= 3

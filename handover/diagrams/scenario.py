@@ -121,6 +121,13 @@ class ReceiverConfig:
     seed: int = 0
     joint_stiffness_nm_per_rad: float = 2.0
     joint_damping_nms_per_rad: float = 0.05
+    # The person's arm holds the hand in place like a stiff spring (three PD-controlled
+    # translations of the palm), and takes the object: once the hand holds it, the hand
+    # lifts it a little and draws it towards the person, as people do.
+    arm_stiffness_n_per_m: float = 3000.0
+    arm_damping_ns_per_m: float = 120.0
+    take_lift_m: float = 0.015
+    take_pull_m: float = 0.010
 
 
 @dataclass

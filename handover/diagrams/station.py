@@ -205,7 +205,7 @@ def _apply_receiver(plant: MultibodyPlant, scenario: Scenario):
     instance = make_parser(plant).AddModels(str(receiver_hand.urdf_path(models_dir(), hand.side)))[0]
     plant.RenameModelInstance(instance, "receiver")
     X_W_palm = RigidTransform(RotationMatrix(axis_angle_to_matrix_np(hand.pose.theta_rad[0])), hand.pose.translation_m)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("palm", instance), X_W_palm)
+    _add_receiver_arm(plant, instance, X_W_palm, scenario)
     q_receive = receiver_joint_positions(hand.pose.theta_rad, hand.side)
     gains = PdControllerGains(p=scenario.receiver.joint_stiffness_nm_per_rad, d=scenario.receiver.joint_damping_nms_per_rad)
     for joint, q in zip(receiver_hand.receiver_joints(), q_receive):
@@ -219,6 +219,33 @@ def _apply_receiver(plant: MultibodyPlant, scenario: Scenario):
     plant.RegisterCollisionGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", ProximityProperties())
     plant.RegisterVisualGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", np.array([0.25, 0.35, 0.55, 1.0]))
     return instance, hand, q_receive
+
+
+RECEIVER_ARM_JOINTS = ("receiver_arm_x", "receiver_arm_y", "receiver_arm_z")
+
+
+def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform, scenario: Scenario) -> None:
+    """The palm on three PD-held world translations (x, y, z) instead of a weld: the
+    person's arm, stiff but not rigid, which can take the object from the gripper."""
+    from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
+
+    mount = plant.AddFrame(FixedOffsetFrame("receiver_mount", plant.world_frame(), RigidTransform(X_W_palm.translation())))
+    parent = mount
+    R_W_palm = X_W_palm.rotation()
+    bodies = []
+    for k, name in enumerate(RECEIVER_ARM_JOINTS[:2]):
+        body = plant.AddRigidBody(f"{name}_link", instance, SpatialInertia.SolidSphereWithMass(0.3, 0.02))
+        bodies.append(body)
+    axes = np.eye(3)
+    children = [bodies[0].body_frame(), bodies[1].body_frame(),
+                plant.AddFrame(FixedOffsetFrame("palm_arm_frame", plant.GetFrameByName("palm", instance),
+                                                RigidTransform(R_W_palm.inverse())))]
+    gains = PdControllerGains(p=scenario.receiver.arm_stiffness_n_per_m, d=scenario.receiver.arm_damping_ns_per_m)
+    for k, name in enumerate(RECEIVER_ARM_JOINTS):
+        joint = plant.AddJoint(PrismaticJoint(name, parent, children[k], axes[k]))
+        actuator = plant.AddJointActuator(f"{name}_actuator", joint)
+        actuator.set_controller_gains(gains)
+        parent = bodies[k].body_frame() if k < 2 else None
 
 
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
@@ -244,8 +271,11 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     object_instance = plant.GetModelInstanceByName("object")
     object_geometries = [g for b in plant.GetBodyIndices(object_instance) for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
     grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive))
+    # Taking the object: up, and towards the person (who stands across the table, +x).
+    r = scenario.receiver
     controller = builder.AddNamedSystem(
-        "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries)
+        "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
+                                                           take_W=(r.take_pull_m, 0.0, r.take_lift_m))
     )
     controller.set_geometry_bodies(body_of, digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))

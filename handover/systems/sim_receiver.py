@@ -15,10 +15,16 @@ from handover.control.receiver import ReceiverGrip, is_holding, settle_on_contac
 
 
 class SimulatedReceiverController(LeafSystem):
-    """Ports: in `query_object`; out `desired_state` (to the hand's PD actuators) and
-    `holding` ([1.0] while the object is held against the palm and fingers)."""
+    """Ports: in `query_object`, `hand_state`; out `desired_state` (to the hand's PD
+    actuators: the fingers, then the arm's three translations) and `holding` ([1.0] while
+    the object is held against the palm and fingers).
 
-    def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01):
+    ``take_W`` (3, m): once the hand has held the object for ``take_after_s``, the arm
+    moves the hand by this much over ``take_duration_s`` (lifting it and drawing it
+    towards the person), which is how the robot feels the object being taken."""
+
+    def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
+                 take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3):
         super().__init__()
         self._grip = grip
         self._hand = set(hand_geometries)
@@ -28,12 +34,16 @@ class SimulatedReceiverController(LeafSystem):
         self._digit_of = {}  # geometry -> digit name ("palm" for the palm)
         n = len(grip.q_receive)
         self._n = n
+        self._m = arm_joints
+        self._take = np.asarray(take_W, float)
+        self._take_after_s, self._take_duration_s = take_after_s, take_duration_s
         self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
-        self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * n)
-        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, frozen targets (n, NaN: free)]
-        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0], np.full(n, np.nan)]))
+        self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
+        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, held_since_s (-1), frozen targets (n, NaN: free)]
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0], np.full(n, np.nan)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("desired_state", 2 * n, self._calc_desired, {self.time_ticket(), self.xd_ticket()})
+        self.DeclareVectorOutputPort("desired_state", 2 * (n + arm_joints), self._calc_desired,
+                                     {self.time_ticket(), self.xd_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
 
     def set_geometry_bodies(self, body_of: dict, digit_of: dict) -> None:
@@ -54,19 +64,26 @@ class SimulatedReceiverController(LeafSystem):
             palm |= hand_id in self._palm
         if touching_bodies and x[0] < 0:
             x[0] = context.get_time()
-        x[1] = 1.0 if is_holding(len(touching_bodies), palm) else 0.0
+        x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
         x[2] = len(touching_bodies)
+        if x[1] > 0 and x[3] < 0:
+            x[3] = context.get_time()  # from now on the person takes the object
         if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[: self._n]
             targets = self._grip.target(context.get_time(), x[0])
-            _, x[3:] = settle_on_contact(targets, q_now, digits, x[3:])
+            _, x[4:] = settle_on_contact(targets, q_now, digits, x[4:])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()
-        q = self._grip.target(context.get_time(), x[0] if x[0] >= 0 else None)
-        q = np.where(np.isnan(x[3:]), q, x[3:])
-        output.SetFromVector(np.concatenate([q, np.zeros_like(q)]))
+        t = context.get_time()
+        q = self._grip.target(t, x[0] if x[0] >= 0 else None)
+        q = np.where(np.isnan(x[4:]), q, x[4:])
+        arm = np.zeros(self._m)
+        if x[3] >= 0:
+            s = np.clip((t - x[3] - self._take_after_s) / self._take_duration_s, 0.0, 1.0)
+            arm = self._take[: self._m] * (s * s * (3.0 - 2.0 * s))
+        output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):
         output.SetFromVector([context.get_discrete_state_vector().GetAtIndex(1)])
