@@ -199,6 +199,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             rec.failure = "stability"
         elif failed_stage == Stage.DELIVERING.value and "slipped" in reason:
             rec.failure = "stability"
+        elif "protective stop" in reason:
+            rec.failure = "safe"  # the robot pressed on something (the person, in a handover)
         elif failed_stage == Stage.DELIVERING.value:
             rec.failure = "safe" if touched_receiver else "plan"  # the arm ran into something
         elif failed_stage == Stage.PLANNING.value:

@@ -40,6 +40,9 @@ class SequencerConfig:
     settle_s: float = 0.3  # after the retreat, before "done"
     empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
     max_tracking_error_rad: float = 0.25  # beyond this the arm has hit something: stop
+    # A protective stop on the flange force, as the UR controller's force limit does; below
+    # ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
+    max_flange_force_n: float = 80.0
 
 
 @dataclass
@@ -192,6 +195,13 @@ class HandoverSequence:
                     m.plan = r.plan
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
+        elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
+                and np.linalg.norm(x.wrench[:3]) > self.cfg.max_flange_force_n:
+            o.q_command = np.asarray(x.q, float).copy()  # stop where it is, gripper as it is
+            self.status = replace(self.status, failed_stage=s,
+                                  reason=f"protective stop: {np.linalg.norm(x.wrench[:3]):.0f} N on the flange "
+                                         f"(limit {self.cfg.max_flange_force_n:.0f} N)")
+            self._enter(Stage.FAILED, t)
         elif s == Stage.DELIVERING:
             tau = t - m.t_stage
             plan = m.plan

@@ -87,6 +87,19 @@ def test_an_ambiguous_request_fails_at_the_intent_with_the_question():
     assert np.allclose(seq.out.q_command, Q0)
 
 
+def test_a_force_beyond_the_limit_is_a_protective_stop():
+    class Pushing(Script):
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage > 0.7:
+                x.wrench = np.array([90.0, 0.0, -17.7, 0, 0, 0])
+            return x
+
+    seq, _ = _run(Pushing(weight_taken_at=3.0))
+    assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.DELIVERING
+    assert "protective stop" in seq.status.reason and not seq.status.released
+
+
 def test_an_empty_gripper_stops_the_delivery():
     seq, _ = _run(Script(width=0.0005))
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
