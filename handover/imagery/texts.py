@@ -51,16 +51,11 @@ def object_in_text(text: str) -> str | None:
     return None
 
 
-@lru_cache(maxsize=1)
-def _encoder():
-    from handover.intent.embedded import MiniLMEncoder
-
-    return MiniLMEncoder()
-
-
 @lru_cache(maxsize=4096)
 def _embed_one(text: str) -> np.ndarray:
-    return _encoder().encode([text])[0]
+    from handover.intent.embedded import shared_encoder
+
+    return shared_encoder().encode([text])[0]
 
 
 def embed_texts(texts) -> np.ndarray:

@@ -15,6 +15,7 @@ normalisation, as sentence-transformers does) from local files only.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import time
@@ -29,7 +30,7 @@ from handover.intent.types import IntentResult
 from handover.objects import OBJECT_IDS
 from handover.types import Hand
 
-__all__ = ["MiniLMEncoder", "EmbeddedBackend", "MINILM_ENV", "minilm_model_dir"]
+__all__ = ["MiniLMEncoder", "EmbeddedBackend", "MINILM_ENV", "minilm_model_dir", "shared_encoder"]
 
 MINILM_ENV = "HANDOVER_MINILM_MODEL"
 
@@ -96,6 +97,12 @@ class MiniLMEncoder:
         return np.concatenate(out, axis=0).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=4)
+def shared_encoder(model_dir: str | Path | None = None) -> MiniLMEncoder:
+    """One MiniLM per process and model folder: the intent and imagery stages share it."""
+    return MiniLMEncoder(model_dir)
+
+
 def _cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "handover" / "intent"
@@ -108,7 +115,7 @@ class EmbeddedBackend:
 
     def __init__(self, model_dir: str | Path | None = None, encoder: MiniLMEncoder | None = None,
                  use_cache: bool = True):
-        self.encoder = encoder if encoder is not None else MiniLMEncoder(model_dir)
+        self.encoder = encoder if encoder is not None else shared_encoder(model_dir)
         self._sentences: list[str] = []
         owner: list[int] = []
         for index, oid in enumerate(OBJECT_IDS):

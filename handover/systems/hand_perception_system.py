@@ -10,6 +10,7 @@ from pydrake.systems.sensors import ImageDepth32F, ImageRgba8U
 from handover.diagrams.scenario import CameraConfig
 from handover.perception.hand_perception import HandPerceptionConfig, perceive_hand
 from handover.perception.hand_segmentation import RgbdView
+from handover.systems.requests import RequestGate
 from handover.types import HandObservation
 
 
@@ -42,14 +43,10 @@ class HandPerceptionSystem(LeafSystem):
                 f"{cam.name}.color_image", AbstractValue.Make(ImageRgba8U(info.width(), info.height()))))
             self._depth_ports.append(self.DeclareAbstractInputPort(
                 f"{cam.name}.depth_image", AbstractValue.Make(ImageDepth32F(info.width(), info.height()))))
-        self._request = self.DeclareVectorInputPort("request", 1)
+        self._gate = RequestGate(self, self._update, period_s)
         self._result = self.DeclareAbstractState(
             AbstractValue.Make(HandObservation(found=False, reason="no request yet")))
-        self._seen = self.DeclareDiscreteState([np.nan])
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("hand_observation", self._result)
-        self.DeclareStateOutputPort("answered", self._seen)  # the request the observation answers
 
     def views(self, context) -> list[RgbdView]:
         """The cameras' current images as RgbdViews (core types)."""
@@ -67,12 +64,7 @@ class HandPerceptionSystem(LeafSystem):
                 fx=fx, fy=fy, cx=cx, cy=cy, X_WC=X_WC, name=name))
         return out
 
-    def _update(self, context, state):
-        seq = float(self._request.Eval(context)[0])
-        seen = context.get_discrete_state(self._seen).GetAtIndex(0)
-        if seq == seen or seq <= 0:  # 0: no request yet (a sequencer numbers from 1)
-            return
-        state.get_mutable_discrete_state(self._seen).SetAtIndex(0, seq)
+    def _update(self, context, state, seq):
         try:
             result = perceive_hand(self.views(context), self._config)
         except ValueError as e:  # corrupt images: report, do not kill the simulation

@@ -1,7 +1,8 @@
 """The house's request protocol for expensive stages (ARCHITECTURE: "expensive stages run
 in events"): a stage has a ``request`` input (a sequence number), recomputes in an
 unrestricted update only when it changes, and exports the number it answered as
-``answered`` so a sequencer knows the result is fresh."""
+``answered`` so a sequencer knows the result is fresh. Requests are numbered from 1; 0
+(the default of an unconnected source or a sequencer that has not asked yet) is none."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ class RequestGate:
 
     def _update(self, context, state):
         seq = self.request.Eval(context)[0]
-        if seq == context.get_discrete_state(self.seen).GetAtIndex(0):
+        if seq <= 0 or seq == context.get_discrete_state(self.seen).GetAtIndex(0):
             return
         state.get_mutable_discrete_state(self.seen).SetAtIndex(0, seq)
         self._on_request(context, state, seq)
