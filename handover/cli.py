@@ -121,18 +121,19 @@ def _cmd_grasps(args) -> int:
     if args.imagery == "prior":
         hands = [prior_imagined_hand(obj, args.hand, real.grasp_type)]
     else:
-        from handover.imagery.imagine import HandImaginer
+        from handover.imagery.imagine import make_imaginer
         from handover.intent.text import render_task
         from handover.types import Hand
 
-        imagination = HandImaginer.load().imagine(render_task(obj.id, Hand(args.hand)), obj.sample_point_cloud(1024, args.seed),
+        imagination = make_imaginer("diffusion").imagine(render_task(obj.id, Hand(args.hand)), obj.sample_point_cloud(1024, args.seed),
                                                   samples=4, seed=args.seed, grasp_type=real.grasp_type)
         hands = list(imagination.hands)
     t_imagine = time.perf_counter() - t0
     # The imagined hands best first: the first for which a grasp is feasible is kept.
+    X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
     for imagined in hands:
         result = select_handover_grasp(
-            obj, imagined, real.frame, mounting, object_pose_on_table(scenario).GetAsMatrix4(),
+            obj, imagined, real.frame, mounting, X_WO_table,
             real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
         )
         if result.selection.feasible:

@@ -23,6 +23,7 @@ execution.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -31,6 +32,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from handover.imagery.imagine import make_imaginer
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
 from handover.types import Hand, Stage
 
@@ -61,12 +63,17 @@ class EpisodeRecord:
         return asdict(self)
 
 
+@functools.lru_cache(maxsize=1)
+def _dev_rows() -> tuple[dict, ...]:
+    from handover.intent.bench import load_devset
+
+    return tuple(load_devset(split="dev"))
+
+
 def pick_utterance(object_id: str, hand: Hand, rng: np.random.Generator) -> str:
     """A request for ``object_id`` from the intent development set: one that names this
     hand, or names none (the perceived hand decides)."""
-    from handover.intent.bench import load_devset
-
-    rows = [r for r in load_devset(split="dev") if r["object"] == object_id and (not r["hand_in_words"] or r["hand"] == hand.value)]
+    rows = [r for r in _dev_rows() if r["object"] == object_id and (not r["hand_in_words"] or r["hand"] == hand.value)]
     if not rows:
         return f"Pass me the {object_id.replace('_', ' ')}"
     return rows[int(rng.integers(len(rows)))]["utterance"]
@@ -82,10 +89,11 @@ def _robot_touches_receiver(station, station_context, robot_geometries, receiver
 
 
 def run_episode(object_id: str, hand: str, seed: int, ablation: str = "none", imaginer=None, intent_backend=None,
-                record_html: str | None = None, utterance=None, recognizer=None, progress=None) -> EpisodeRecord:
+                record_html: str | None = None, utterance=None, recognizer=None, progress=None,
+                meshcat=None) -> EpisodeRecord:
     """One seeded handover episode; never raises (a crash is recorded as the failure).
     ``utterance``: an ``Utterance`` (text or audio) instead of a development-set request;
-    ``progress(stage, t_sim)`` is called at each new stage."""
+    ``progress(stage, t_sim)`` is called at each new stage; ``meshcat`` shows it live."""
     from handover.types import Utterance
 
     rng = np.random.default_rng(seed)
@@ -95,13 +103,13 @@ def run_episode(object_id: str, hand: str, seed: int, ablation: str = "none", im
     said = utterance.text if utterance.text is not None else f"(audio {utterance.wav_path})"
     rec = EpisodeRecord(object_id, side.value, seed, ablation, said)
     try:
-        _run(rec, imaginer, intent_backend, record_html, utterance, recognizer, progress)
+        _run(rec, imaginer, intent_backend, record_html, utterance, recognizer, progress, meshcat)
     except Exception as e:  # noqa: BLE001  an episode never crashes the benchmark
         rec.success, rec.failure, rec.reason = False, "crash", f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=4)}"
     return rec
 
 
-def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, recognizer, progress) -> None:
+def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, recognizer, progress, meshcat) -> None:
     from pydrake.systems.analysis import Simulator
 
     from handover.diagrams.handover_diagram import MakeHandoverDiagram
@@ -118,8 +126,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     true_hand = sample_receiver_hand(scenario)
     rec.receiver_grasp_type = true_hand.grasp_type.value
     strategy = {"no_hand_avoidance": "quality", "random_grasp": "random"}.get(rec.ablation, "objective")
-    meshcat = None
-    if record_html:
+    if record_html and meshcat is None:
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()
@@ -140,7 +147,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     receiver = {g for b in plant.GetBodyIndices(plant.GetModelInstanceByName("receiver"))
                 for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
     receiver |= {g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith("receiver_forearm")}
-    visualizer = station.GetSubsystemByName("meshcat_visualizer") if meshcat is not None else None
+    visualizer = station.GetSubsystemByName("meshcat_visualizer") if meshcat is not None and record_html else None
     if visualizer is not None:
         visualizer.StartRecording()
     simulator.Initialize()
@@ -250,24 +257,7 @@ def _worker(args):
     import torch
 
     torch.set_num_threads(1)
-    return run_episode(object_id, hand, seed, ablation, imaginer=_worker_imaginer(imagery)).as_dict()
-
-
-_IMAGINERS: dict = {}
-
-
-def _worker_imaginer(imagery: str):
-    """One imaginer per process and source (the diffusion model loads once)."""
-    if imagery not in _IMAGINERS:
-        if imagery == "prior":
-            from handover.imagery.prior import PriorImaginer
-
-            _IMAGINERS[imagery] = PriorImaginer()
-        else:
-            from handover.imagery.imagine import HandImaginer
-
-            _IMAGINERS[imagery] = HandImaginer.load()
-    return _IMAGINERS[imagery]
+    return run_episode(object_id, hand, seed, ablation, imaginer=make_imaginer(imagery)).as_dict()
 
 
 def summarise(records: list[dict]) -> dict:

@@ -18,16 +18,6 @@ from handover.types import Hand, ReceivingGraspType
 CLOUD_POINTS = 1024
 
 
-def _imaginer(source: str, checkpoint: str | None):
-    if source == "prior":
-        from handover.imagery.prior import PriorImaginer
-
-        return PriorImaginer()
-    from handover.imagery.imagine import HandImaginer
-
-    return HandImaginer.load(checkpoint)
-
-
 def _check_object(object_id: str) -> None:
     if object_id not in OBJECT_IDS:
         raise ValueError(f"unknown object {object_id!r}; valid: {', '.join(OBJECT_IDS)}")
@@ -86,7 +76,9 @@ def main_imagine(argv=None) -> int:
         if a.samples < 1:
             raise ValueError(f"--samples must be at least 1, got {a.samples}")
         t0 = time.perf_counter()
-        imaginer = _imaginer(a.source, a.checkpoint)
+        from handover.imagery.imagine import make_imaginer
+
+        imaginer = make_imaginer(a.source, a.checkpoint)
         load_s = time.perf_counter() - t0
         # The first call pays for MiniLM and the first pass through the networks; the
         # figure that matters is the steady state, so warm up once on another seed.

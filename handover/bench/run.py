@@ -23,11 +23,12 @@ def main_run(argv=None) -> int:
     p.add_argument("--record", help="write a Meshcat recording of the episode to this HTML file")
     p.add_argument("--json", action="store_true", help="print the episode record as one JSON object")
     a = p.parse_args(argv)
-    from handover.bench.handover_bench import _worker_imaginer, run_episode
+    from handover.bench.handover_bench import run_episode
+    from handover.imagery.imagine import make_imaginer
     from handover.intent.backend import make_backend
 
     backend = make_backend("embedded")
-    utterance, recognizer, object_id = None, None, a.object
+    utterance, object_id = None, a.object
     if object_id is not None and object_id not in OBJECT_IDS:
         print(f"handover run: error: unknown object {object_id!r}; valid: {', '.join(OBJECT_IDS)}", file=sys.stderr)
         return 2
@@ -36,13 +37,14 @@ def main_run(argv=None) -> int:
         if a.audio:
             from handover.intent.speech import SpeechError, SpeechRecognizer
 
-            recognizer = SpeechRecognizer()
             try:
-                heard = recognizer.listen_file(a.audio)
+                heard = SpeechRecognizer().listen_file(a.audio)
             except SpeechError as e:
                 print(f"handover run: error: {e}", file=sys.stderr)
                 return 2
-            text, utterance = heard.request, Utterance(seq=1, wav_path=a.audio)
+            # Heard once here (the table needs the object); the diagram gets the words.
+            text = heard.request
+            utterance = Utterance(seq=1, text=text)
         else:
             text, utterance = a.say, Utterance(seq=1, text=a.say)
         guess = backend.infer(text, None)
@@ -54,7 +56,7 @@ def main_run(argv=None) -> int:
     if a.meshcat:
         from pydrake.geometry import StartMeshcat
 
-        meshcat = StartMeshcat()  # noqa: F841  (run_episode makes its own when recording)
+        meshcat = StartMeshcat()
 
     def progress(status, t):
         if not a.json:
@@ -62,8 +64,8 @@ def main_run(argv=None) -> int:
 
     if not a.json:
         print(f"handing over the {object_id} to the {a.hand} hand (seed {a.seed}) ...", flush=True)
-    rec = run_episode(object_id, a.hand, a.seed, imaginer=_worker_imaginer(a.imagery), intent_backend=backend,
-                      record_html=a.record, utterance=utterance, recognizer=recognizer, progress=progress)
+    rec = run_episode(object_id, a.hand, a.seed, imaginer=make_imaginer(a.imagery), intent_backend=backend,
+                      record_html=a.record, utterance=utterance, progress=progress, meshcat=meshcat)
     if a.json:
         print(json.dumps(rec.as_dict(), default=str))
         return 0 if rec.success else 1

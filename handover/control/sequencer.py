@@ -17,6 +17,7 @@ or the person pulls).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -106,6 +107,17 @@ class HandoverSequence:
         self.out = SequencerOutputs(q_command=np.asarray(q_start, float).copy(), gripper_width_m=open_width_m)
         self.m = _Memory(q_hold=np.asarray(q_start, float).copy())
 
+    def __deepcopy__(self, memo) -> "HandoverSequence":
+        """Drake copies abstract state at every update; the plan (immutable once made) and
+        the callables are shared, the small mutable parts copied."""
+        new = object.__new__(HandoverSequence)
+        new.__dict__.update(self.__dict__)
+        new.out = copy.copy(self.out)
+        new.out.q_command = None if self.out.q_command is None else self.out.q_command.copy()
+        new.m = copy.copy(self.m)
+        new.m.wrench_samples = list(self.m.wrench_samples)
+        return new
+
     # ------------------------------------------------------------------ helpers
     def _enter(self, stage: Stage, t: float) -> None:
         times = dict(self.status.stage_times_s)
@@ -179,7 +191,7 @@ class HandoverSequence:
         elif s == Stage.SELECTING:
             if x.selection_answered == o.selection_request:
                 r = x.selection
-                self._compute("selection", r.timings_s.get("total_s", sum(v for k, v in r.timings_s.items() if k.endswith("_s"))))
+                self._compute("selection", r.timings_s.get("total_s", 0.0))
                 if not r.feasible:
                     self._fail(t, r.reason or "no feasible grasp")
                 else:
@@ -259,19 +271,3 @@ class HandoverSequence:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
         return o
 
-
-def _copy_sequence(seq: "HandoverSequence", memo) -> "HandoverSequence":
-    """Drake copies abstract state at every update; the plan (immutable once made) and the
-    callables are shared, the small mutable parts copied."""
-    import copy
-
-    new = object.__new__(HandoverSequence)
-    new.__dict__.update(seq.__dict__)
-    new.out = copy.copy(seq.out)
-    new.out.q_command = None if seq.out.q_command is None else seq.out.q_command.copy()
-    new.m = copy.copy(seq.m)
-    new.m.wrench_samples = list(seq.m.wrench_samples)
-    return new
-
-
-HandoverSequence.__deepcopy__ = _copy_sequence

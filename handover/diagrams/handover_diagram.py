@@ -18,7 +18,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
 from handover.diagrams.scenario import Scenario
-from handover.diagrams.station import MakeStation, object_pose_on_table
+from handover.diagrams.station import STATION_PORTS_IN, STATION_PORTS_OUT, MakeStation, object_pose_on_table
 from handover.systems.grasp_systems import GraspSelectionSystem, HandMatchingSystem
 from handover.systems.hand_perception_system import HandPerceptionSystem
 from handover.systems.imagination_system import ImaginationSystem
@@ -27,7 +27,6 @@ from handover.systems.motion_planning_system import MotionPlanningSystem
 from handover.systems.object_cloud_system import CatalogueCloudSystem
 from handover.systems.sequencer_system import SequencerSystem
 
-STATION_COMMANDS = ("ur5e.position", "gripper.position", "gripper.force_limit")
 
 
 def known_object_box_W(scenario: Scenario, margin_m: float = 0.02):
@@ -72,7 +71,7 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     imagination = builder.AddNamedSystem("imagination", ImaginationSystem(imaginer, samples=imagination_samples, seed=scenario.seed))
     from handover.grasping.selection import SelectionConfig
 
-    selection = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(
+    selector = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(
         scenario.mounting, seed=scenario.seed, selection=selection or SelectionConfig(seed=scenario.seed),
         avoid_usage_region=avoid_usage_region))
     matching = builder.AddNamedSystem("matching", HandMatchingSystem())
@@ -93,18 +92,18 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     c(sequencer.GetOutputPort("task"), imagination.GetInputPort("task"))
     c(clouds.GetOutputPort("object_cloud"), imagination.GetInputPort("object_cloud"))
     c(perception.GetOutputPort("hand_observation"), imagination.GetInputPort("real_hand"))
-    c(sequencer.GetOutputPort("selection_request"), selection.GetInputPort("request"))
-    c(sequencer.GetOutputPort("object_id"), selection.GetInputPort("object_id"))
-    c(imagination.GetOutputPort("imagined_hand"), selection.GetInputPort("imagined_hand"))
-    c(perception.GetOutputPort("hand_observation"), selection.GetInputPort("real_hand"))
-    c(X_WO.get_output_port(), selection.GetInputPort("object_pose_on_table"))
+    c(sequencer.GetOutputPort("selection_request"), selector.GetInputPort("request"))
+    c(sequencer.GetOutputPort("object_id"), selector.GetInputPort("object_id"))
+    c(imagination.GetOutputPort("imagined_hand"), selector.GetInputPort("imagined_hand"))
+    c(perception.GetOutputPort("hand_observation"), selector.GetInputPort("real_hand"))
+    c(X_WO.get_output_port(), selector.GetInputPort("object_pose_on_table"))
     c(imagination.GetOutputPort("imagined_hand"), matching.GetInputPort("imagined_hand"))
     c(perception.GetOutputPort("hand_observation"), matching.GetInputPort("real_hand"))
-    c(selection.GetOutputPort("grasp_selection"), matching.GetInputPort("grasp_selection"))
+    c(selector.GetOutputPort("grasp_selection"), matching.GetInputPort("grasp_selection"))
     c(sequencer.GetOutputPort("planning_request"), planner.GetInputPort("request"))
     c(sequencer.GetOutputPort("object_id"), planner.GetInputPort("object_id"))
     c(X_WO.get_output_port(), planner.GetInputPort("object_pose_on_table"))
-    c(selection.GetOutputPort("grasp_selection"), planner.GetInputPort("grasp_selection"))
+    c(selector.GetOutputPort("grasp_selection"), planner.GetInputPort("grasp_selection"))
     c(matching.GetOutputPort("X_WG"), planner.GetInputPort("X_WG"))
     c(perception.GetOutputPort("hand_observation"), planner.GetInputPort("real_hand"))
     c(station.GetOutputPort("ur5e.state_estimated"), planner.GetInputPort("ur5e.state_estimated"))
@@ -115,21 +114,20 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     c(intent.GetOutputPort("answered"), sequencer.GetInputPort("intent_answered"))
     c(imagination.GetOutputPort("imagination"), sequencer.GetInputPort("imagination"))
     c(imagination.GetOutputPort("answered"), sequencer.GetInputPort("imagination_answered"))
-    c(selection.GetOutputPort("grasp_selection"), sequencer.GetInputPort("grasp_selection"))
-    c(selection.GetOutputPort("answered"), sequencer.GetInputPort("selection_answered"))
+    c(selector.GetOutputPort("grasp_selection"), sequencer.GetInputPort("grasp_selection"))
+    c(selector.GetOutputPort("answered"), sequencer.GetInputPort("selection_answered"))
     c(planner.GetOutputPort("motion_plan"), sequencer.GetInputPort("motion_plan"))
     c(planner.GetOutputPort("answered"), sequencer.GetInputPort("planning_answered"))
-    for port in ("ur5e.state_estimated", "ur5e.tcp_wrench_measured", "gripper.state_measured"):
+    for port in STATION_PORTS_OUT:
         c(station.GetOutputPort(port), sequencer.GetInputPort(port))
-    for port in STATION_COMMANDS:
+    for port in STATION_PORTS_IN:
         c(sequencer.GetOutputPort(port), station.GetInputPort(port))
     builder.ExportInput(sequencer.GetInputPort("utterance_in"), "utterance")
     builder.ExportOutput(sequencer.GetOutputPort("status"), "status")
-    for name in ("hand_observation",):
-        builder.ExportOutput(perception.GetOutputPort(name), name)
+    builder.ExportOutput(perception.GetOutputPort("hand_observation"), "hand_observation")
     builder.ExportOutput(intent.GetOutputPort("task"), "intent")
     builder.ExportOutput(imagination.GetOutputPort("imagination"), "imagination")
-    builder.ExportOutput(selection.GetOutputPort("grasp_selection"), "grasp_selection")
+    builder.ExportOutput(selector.GetOutputPort("grasp_selection"), "grasp_selection")
     builder.ExportOutput(matching.GetOutputPort("X_WG"), "X_WG_handover")
     builder.ExportOutput(planner.GetOutputPort("motion_plan"), "motion_plan")
     diagram = builder.Build()

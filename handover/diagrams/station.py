@@ -230,22 +230,16 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
     from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
 
     mount = plant.AddFrame(FixedOffsetFrame("receiver_mount", plant.world_frame(), RigidTransform(X_W_palm.translation())))
-    parent = mount
-    R_W_palm = X_W_palm.rotation()
-    bodies = []
-    for k, name in enumerate(RECEIVER_ARM_JOINTS[:2]):
-        body = plant.AddRigidBody(f"{name}_link", instance, SpatialInertia.SolidSphereWithMass(0.3, 0.02))
-        bodies.append(body)
-    axes = np.eye(3)
-    children = [bodies[0].body_frame(), bodies[1].body_frame(),
-                plant.AddFrame(FixedOffsetFrame("palm_arm_frame", plant.GetFrameByName("palm", instance),
-                                                RigidTransform(R_W_palm.inverse())))]
+    links = [plant.AddRigidBody(f"{name}_link", instance, SpatialInertia.SolidSphereWithMass(0.3, 0.02)).body_frame()
+             for name in RECEIVER_ARM_JOINTS[:2]]
+    # The palm's own frame is turned; the last joint's child frame is world-aligned on it.
+    palm = plant.AddFrame(FixedOffsetFrame("palm_arm_frame", plant.GetFrameByName("palm", instance),
+                                           RigidTransform(X_W_palm.rotation().inverse())))
+    frames = [mount, *links, palm]
     gains = PdControllerGains(p=scenario.receiver.arm_stiffness_n_per_m, d=scenario.receiver.arm_damping_ns_per_m)
-    for k, name in enumerate(RECEIVER_ARM_JOINTS):
-        joint = plant.AddJoint(PrismaticJoint(name, parent, children[k], axes[k]))
-        actuator = plant.AddJointActuator(f"{name}_actuator", joint)
-        actuator.set_controller_gains(gains)
-        parent = bodies[k].body_frame() if k < 2 else None
+    for name, axis, parent, child in zip(RECEIVER_ARM_JOINTS, np.eye(3), frames[:-1], frames[1:]):
+        joint = plant.AddJoint(PrismaticJoint(name, parent, child, axis))
+        plant.AddJointActuator(f"{name}_actuator", joint).set_controller_gains(gains)
 
 
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
@@ -275,7 +269,8 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     r = scenario.receiver
     controller = builder.AddNamedSystem(
         "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
-                                                           take_W=(r.take_pull_m, 0.0, r.take_lift_m))
+                                                           take_W=(r.take_pull_m, 0.0, r.take_lift_m),
+                                                           arm_joints=len(RECEIVER_ARM_JOINTS))
     )
     controller.set_geometry_bodies(body_of, digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))

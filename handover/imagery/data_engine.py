@@ -212,7 +212,6 @@ def optimise_case(object_model, fields: _ObjectFields, side: Hand, grasp_type: R
 
 def generate(cfg: EngineConfig = EngineConfig(), object_ids=OBJECT_IDS, out: Path | None = None, verbose: bool = True) -> dict:
     """Run the engine over every case; writes the dataset (npz) and returns its summary."""
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     rng = np.random.default_rng(cfg.seed)
     rows = {k: [] for k in ("object_index", "side", "grasp_type", "theta", "translation", "max_penetration_m", "usage_share")}
     yield_per_case = {}

@@ -21,7 +21,7 @@ from handover.hand import get_hand_model
 from handover.hand import limits as hand_limits
 from handover.hand import rotations as rot
 from handover.hand import skeleton as sk
-from handover.types import Hand, ReceivingGraspType
+from handover.types import Hand
 
 # Finger joint bounds without the root: (15, 3, 2) radians. A hair inside the table's
 # edges so that clamping round-trips exactly at the bound.
@@ -95,13 +95,6 @@ class ContactSurfaces:
     tips: dict[str, np.ndarray]  # distal pads per digit
     grasping: np.ndarray  # palm ∪ pads
 
-    def for_grasp_type(self, grasp_type: ReceivingGraspType) -> np.ndarray:
-        """The vertices that should touch the object in each receiving type."""
-        if grasp_type == ReceivingGraspType.OPEN_PALM:
-            return self.palm
-        if grasp_type == ReceivingGraspType.PRECISION:
-            return np.concatenate([self.tips["thumb"], self.tips["index"], self.tips["middle"]])
-        return self.grasping
 
 
 @lru_cache(maxsize=1)

@@ -13,6 +13,7 @@ contact. Hands are returned best first.
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 
@@ -23,11 +24,11 @@ from handover.hand import get_hand_model, compute_hand_frame
 from handover.hand import rotations as rot
 from handover.imagery.data_engine import GRASP_TYPES, SIDES
 from handover.imagery.diffusion import NoiseSchedule
-from handover.imagery.geometry import cloud_signed_distance
-from handover.imagery.networks import ContactCVAE, HandDenoiser, NetworkConfig
+from handover.imagery.geometry import CONTACT_DISTANCE_M, cloud_signed_distance
+from handover.imagery.networks import ContactCVAE, HandDenoiser, NetworkConfig, object_cloud_tensor, tokens_to_hand
 from handover.imagery.refine import RefineConfig, refine_hands
 from handover.imagery.texts import embed_texts, hand_in_text
-from handover.imagery.train import default_checkpoint, object_cloud_tensor, tokens_to_hand
+from handover.imagery.train import default_checkpoint
 from handover.types import Hand, HandPose, Imagination, ImaginedHand, ObjectPointCloud, ReceivingGraspType
 
 DEFAULT_SAMPLING_STEPS = 8
@@ -49,6 +50,44 @@ def validate_cloud(cloud: ObjectPointCloud) -> None:
         raise ImageryInputError(f"the object's point cloud has {int((~np.isfinite(pts)).any(axis=1).sum())} points with NaN or inf coordinates")
     if nrm.shape != pts.shape or not np.isfinite(nrm).all():
         raise ImageryInputError("the object's point cloud needs one finite outward normal per point (normals_O, (N, 3))")
+
+
+def _usage_mask(cloud: ObjectPointCloud) -> np.ndarray | None:
+    """The cloud's human-usage mask when it has one per point, else None."""
+    mask = cloud.usage_mask
+    if mask is None or len(mask) != len(cloud.points_O_m):
+        return None
+    return np.asarray(mask, bool)
+
+
+def resolve_side(task: str, perceived_side: Hand | str | None) -> tuple[Hand, str]:
+    """The hand the task names, else the perceived one; (side, "text" | "perceived")."""
+    side = hand_in_text(task)
+    if side is not None:
+        return side, "text"
+    if perceived_side is not None:
+        return Hand(perceived_side), "perceived"
+    raise ImageryInputError(
+        f"the task {task!r} names no hand (left or right) and no perceived hand was given; "
+        "say which hand, e.g. 'Pass the scissors to the left hand of human'"
+    )
+
+
+def make_imaginer(source: str = "diffusion", checkpoint: Path | str | None = None):
+    """The imagery stage's core by name: "diffusion" (the shipped model, or ``checkpoint``)
+    or "prior" (the receiving-pose prior). Loaded once per process and arguments."""
+    return _make_imaginer(source, None if checkpoint is None else str(checkpoint))
+
+
+@functools.lru_cache(maxsize=4)
+def _make_imaginer(source: str, checkpoint: str | None):
+    if source == "prior":
+        from handover.imagery.prior import PriorImaginer
+
+        return PriorImaginer()
+    if source != "diffusion":
+        raise ValueError(f"imagery source must be 'diffusion' or 'prior', got {source!r}")
+    return HandImaginer.load(checkpoint)
 
 
 class HandImaginer:
@@ -84,17 +123,6 @@ class HandImaginer:
 
     # ------------------------------------------------------------------------------
 
-    def resolve_side(self, task: str, perceived_side: Hand | str | None) -> tuple[Hand, str]:
-        side = hand_in_text(task)
-        if side is not None:
-            return side, "text"
-        if perceived_side is not None:
-            return Hand(perceived_side), "perceived"
-        raise ImageryInputError(
-            f"the task {task!r} names no hand (left or right) and no perceived hand was given; "
-            "say which hand, e.g. 'Pass the scissors to the left hand of human'"
-        )
-
     @torch.no_grad()
     def imagine(
         self,
@@ -113,7 +141,7 @@ class HandImaginer:
         if not isinstance(samples, int) or samples < 1:
             raise ImageryInputError(f"samples must be a positive integer, got {samples!r}")
         validate_cloud(cloud)
-        side, side_source = self.resolve_side(task, perceived_side)
+        side, side_source = resolve_side(task, perceived_side)
         gen = torch.Generator().manual_seed(int(seed))
         rng = np.random.default_rng(seed)
 
@@ -153,6 +181,7 @@ class HandImaginer:
 
         t0 = time.perf_counter()
         contact_np = contact.numpy()
+        usage = _usage_mask(cloud)
         if refine:
             # The refiner sees the whole cloud (finer than the networks' subsample); the
             # contact map is carried over to it by nearest point.
@@ -160,33 +189,34 @@ class HandImaginer:
             keep = np.sort(rng.choice(len(cloud.points_O_m), n_ref, replace=False))
             full_pts, full_nrm = np.asarray(cloud.points_O_m, float)[keep], np.asarray(cloud.normals_O, float)[keep]
             nn = torch.cdist(torch.as_tensor(full_pts, dtype=torch.float32), torch.as_tensor(pts, dtype=torch.float32)).argmin(-1).numpy()
-            usage_mask = (np.asarray(cloud.usage_mask, bool)[keep]
-                          if cloud.usage_mask is not None and len(cloud.usage_mask) == len(cloud.points_O_m) else None)
             with torch.enable_grad():
-                theta, trans = refine_hands(side, theta, trans, full_pts, full_nrm, contact_np[:, nn], self.refine_config, usage_mask)
+                theta, trans = refine_hands(side, theta, trans, full_pts, full_nrm, contact_np[:, nn], self.refine_config,
+                                            None if usage is None else usage[keep])
         else:
             from handover.hand import clamp_pose
 
             theta = np.stack([clamp_pose(th, side) for th in theta])
         t_refine = time.perf_counter() - t0
 
-        model = get_hand_model(side)
-        hands, scores = [], []
-        usage_full = (np.asarray(cloud.usage_mask, bool) if cloud.usage_mask is not None
-                      and len(cloud.usage_mask) == len(cloud.points_O_m) and np.any(cloud.usage_mask) else None)
-        cloud_pts = torch.as_tensor(cloud.points_O_m, dtype=torch.float32)
-        cloud_nrm = torch.as_tensor(cloud.normals_O, dtype=torch.float32)
+        # Score every sample at once against the whole cloud: penetration, then the share of
+        # its contact on the usage region (when the cloud says where that is).
+        with torch.no_grad():
+            out = get_hand_model(side).forward(torch.as_tensor(theta), torch.as_tensor(trans))
+        verts_all, kps_all = out.vertices.numpy(), out.keypoints.numpy()
+        sd, nearest = cloud_signed_distance(torch.as_tensor(verts_all, dtype=torch.float32),
+                                            torch.as_tensor(cloud.points_O_m, dtype=torch.float32),
+                                            torch.as_tensor(cloud.normals_O, dtype=torch.float32))
+        sd, nearest = sd.numpy(), nearest.numpy()
+        touching = np.abs(sd) < CONTACT_DISTANCE_M
+        scores, hands = [], []
         for i in range(k):
+            on_usage = usage is not None and usage.any() and touching[i].any()
+            share = float(usage[nearest[i][touching[i]]].mean()) if on_usage else 0.0
+            pen = max(0.0, -float(sd[i].min()))
+            scores.append((pen > 0.004, -round(share, 1), round(pen, 3), -int(touching[i].sum())))
             pose = HandPose(side=side, theta_rad=theta[i], translation_m=trans[i])
-            verts, kps = model.pose_hand(pose)
-            sd, nearest = cloud_signed_distance(torch.as_tensor(verts[None], dtype=torch.float32), cloud_pts, cloud_nrm)
-            sd, nearest = sd[0].numpy(), nearest[0].numpy()
-            touching = np.abs(sd) < 0.005
-            share = float(usage_full[nearest[touching]].mean()) if usage_full is not None and touching.any() else 0.0
-            pen = max(0.0, -float(sd.min()))
-            scores.append((pen > 0.004, -round(share, 1), round(pen, 3), -int(touching.sum())))
-            hands.append(ImaginedHand(side=side, pose_O=pose, vertices_O_m=verts, keypoints_O_m=kps,
-                                      frame_O=compute_hand_frame(verts, kps, side), source="diffusion"))
+            hands.append(ImaginedHand(side=side, pose_O=pose, vertices_O_m=verts_all[i], keypoints_O_m=kps_all[i],
+                                      frame_O=compute_hand_frame(verts_all[i], kps_all[i], side), source="diffusion"))
         order = sorted(range(k), key=lambda i: scores[i])[:samples]
         total = time.perf_counter() - t_start
         return Imagination(

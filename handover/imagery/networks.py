@@ -13,8 +13,11 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
+
+from handover.hand import rotations as rot
 
 HAND_TOKENS = 17
 TOKEN_DIM = 6
@@ -22,6 +25,27 @@ TEXT_DIM = 384  # all-MiniLM-L6-v2
 NUM_SIDES = 2
 NUM_GRASP_TYPES = 3
 POSITION_SCALE = 10.0  # metres → decimetres
+
+
+def object_cloud_tensor(points_O_m: np.ndarray, normals_O: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
+    """A cloud as the networks see it: (N, 6) centred decimetres and normals; and the centroid."""
+    centroid = points_O_m.mean(axis=0)
+    x = np.concatenate(((points_O_m - centroid) * POSITION_SCALE, normals_O), axis=1)
+    return torch.as_tensor(x, dtype=torch.float32), centroid
+
+
+def hand_to_tokens(theta: np.ndarray, translation: np.ndarray, centroid: np.ndarray) -> torch.Tensor:
+    """(…, 16, 3) θ and (…, 3) t in O → (…, 17, 6) tokens relative to the cloud's centroid."""
+    th = torch.as_tensor(theta, dtype=torch.float32)
+    six = rot.axis_angle_to_rotation_6d(th)
+    t = torch.as_tensor((translation - centroid) * POSITION_SCALE, dtype=torch.float32)
+    row = torch.cat((t, torch.zeros_like(t)), -1)
+    return torch.cat((six, row[..., None, :]), -2)
+
+
+def tokens_to_hand(tokens: torch.Tensor, centroid: torch.Tensor):
+    """(B, 17, 6) → (B, 16, 6) 6D θ and (B, 3) translation in metres in O."""
+    return tokens[:, :16], tokens[:, 16, :3] / POSITION_SCALE + centroid
 
 
 @dataclass(frozen=True)

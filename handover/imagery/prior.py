@@ -102,8 +102,7 @@ class PriorImaginer:
     def imagine(self, task, cloud, samples: int = 1, seed: int = 0, perceived_side=None, grasp_type=None, refine: bool = True):
         import time
 
-        from handover.imagery.imagine import ImageryInputError, validate_cloud
-        from handover.imagery.texts import hand_in_text
+        from handover.imagery.imagine import ImageryInputError, resolve_side, validate_cloud
         from handover.objects import OBJECT_IDS, load_object
         from handover.types import Imagination
 
@@ -111,12 +110,7 @@ class PriorImaginer:
         validate_cloud(cloud)
         if cloud.object_id not in OBJECT_IDS:
             raise ImageryInputError(f"the prior needs a catalogue object, got {cloud.object_id!r}; valid: {', '.join(OBJECT_IDS)}")
-        side = hand_in_text(task)
-        side_source = "text"
-        if side is None:
-            if perceived_side is None:
-                raise ImageryInputError(f"the task {task!r} names no hand (left or right) and no perceived hand was given")
-            side, side_source = Hand(perceived_side), "perceived"
+        side, side_source = resolve_side(task, perceived_side)
         gt = ReceivingGraspType(grasp_type) if grasp_type is not None else ReceivingGraspType.POWER
         hand = prior_imagined_hand(load_object(cloud.object_id), side, gt)
         total = time.perf_counter() - t0

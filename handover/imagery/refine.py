@@ -96,25 +96,23 @@ def refine_hands(
         for _ in range(cfg.iterations):
             angles = bounded_angles(free)
             out, _ = pose_from_parts(model, root, angles, trans, side)
-            v = out.vertices
-            sd, nearest = cloud_signed_distance(v[:, check_ids], pts, nrm)
-            idx_g = nearest[:, grasping]
+            v = out.vertices[:, check_ids]
+            sd, nearest = cloud_signed_distance(v, pts, nrm)
             sd_mm = sd * 1000.0
             pen = torch.relu(-sd_mm).pow(2).mean(-1)
-            g = v[:, check_ids][:, grasping]
+            g = v[:, grasping]
             # contact points → nearest grasping vertex (mm)
             d_cg = torch.cdist(pts[None].expand(k, -1, -1), g).min(dim=-1).values * 1000.0
             contact = (contact_w * torch.relu(d_cg - 2.0).pow(2)).sum(-1) / contact_w.sum(-1).clamp(min=1.0) / 100.0
             sd_g = sd_mm[:, grasping]
             near = (sd_g > 0) & (sd_g < cfg.settle_band_m * 1000.0)
-            settle = (near.float() * sd_g.pow(2)).sum(-1) / near.float().sum(-1).clamp(min=1.0) / 100.0
             if usage is not None:
-                near_usage = near & usage[idx_g]
-                settle = (near_usage.float() * sd_g.pow(2)).sum(-1) / near_usage.float().sum(-1).clamp(min=1.0) / 100.0
-                d_other = torch.cdist(v[:, check_ids], other_pts[None].expand(k, -1, -1)).min(dim=-1).values * 1000.0
+                near = near & usage[nearest[:, grasping]]  # settle only onto the usage region
+                d_other = torch.cdist(v, other_pts[None].expand(k, -1, -1)).min(dim=-1).values * 1000.0
                 off = torch.relu(cfg.off_usage_margin_mm - d_other).pow(2).mean(-1)
             else:
                 off = torch.zeros_like(pen)
+            settle = (near.float() * sd_g.pow(2)).sum(-1) / near.float().sum(-1).clamp(min=1.0) / 100.0
             stay = (angles - angles_start).pow(2).sum((-1, -2)) + ((trans - trans0) * 100.0).pow(2).sum(-1)
             loss = (cfg.w_penetration * pen + cfg.w_contact * contact + cfg.w_settle * settle + cfg.w_stay * stay
                     + cfg.w_off_usage * off).sum()

@@ -24,7 +24,15 @@ from handover.hand import get_hand_model
 from handover.hand import rotations as rot
 from handover.imagery.data_engine import SIDES, HandDataset, load_dataset
 from handover.imagery.diffusion import NoiseSchedule
-from handover.imagery.networks import POSITION_SCALE, ContactCVAE, HandDenoiser, NetworkConfig
+from handover.imagery.networks import (
+    POSITION_SCALE,
+    ContactCVAE,
+    HandDenoiser,
+    NetworkConfig,
+    hand_to_tokens,
+    object_cloud_tensor,
+    tokens_to_hand,
+)
 from handover.imagery.texts import PARAPHRASES, embed_texts, task_texts
 from handover.objects import OBJECT_IDS, load_object
 from handover.paths import models_dir
@@ -54,27 +62,6 @@ class TrainConfig:
     vertex_loss_weight: float = 1.0
     object_ids: tuple[str, ...] = OBJECT_IDS
     network: NetworkConfig = field(default_factory=NetworkConfig)
-
-
-def object_cloud_tensor(points_O_m: np.ndarray, normals_O: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
-    """A cloud as the networks see it: (N, 6) centred decimetres and normals; and the centroid."""
-    centroid = points_O_m.mean(axis=0)
-    x = np.concatenate(((points_O_m - centroid) * POSITION_SCALE, normals_O), axis=1)
-    return torch.as_tensor(x, dtype=torch.float32), centroid
-
-
-def hand_to_tokens(theta: np.ndarray, translation: np.ndarray, centroid: np.ndarray) -> torch.Tensor:
-    """(…, 16, 3) θ and (…, 3) t in O → (…, 17, 6) tokens relative to the cloud's centroid."""
-    th = torch.as_tensor(theta, dtype=torch.float32)
-    six = rot.axis_angle_to_rotation_6d(th)
-    t = torch.as_tensor((translation - centroid) * POSITION_SCALE, dtype=torch.float32)
-    row = torch.cat((t, torch.zeros_like(t)), -1)
-    return torch.cat((six, row[..., None, :]), -2)
-
-
-def tokens_to_hand(tokens: torch.Tensor, centroid: torch.Tensor):
-    """(B, 17, 6) → (B, 16, 6) 6D θ and (B, 3) translation in metres in O."""
-    return tokens[:, :16], tokens[:, 16, :3] / POSITION_SCALE + centroid
 
 
 def hand_vertices(theta6d: torch.Tensor, translation: torch.Tensor, side: torch.Tensor, vertex_ids=None) -> torch.Tensor:
@@ -235,7 +222,6 @@ class Trainer:
 
 
 def train(cfg: TrainConfig, dataset_path=None, out: Path | None = None, log_every: int = 200, verbose: bool = True) -> dict:
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     ds = load_dataset(dataset_path).subset(cfg.object_ids)
     trainer = Trainer(ds, cfg)
     t0 = time.perf_counter()

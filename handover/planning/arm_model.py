@@ -102,7 +102,7 @@ class ArmModel:
         lower = plant.GetPositionLowerLimits().copy()
         upper = plant.GetPositionUpperLimits().copy()
         self.q_lower, self.q_upper = lower, upper
-        self._finger_open = np.zeros(2)
+        self.finger_open = np.zeros(2)
 
     def _filter_neighbouring_links(self, plant, scene_graph) -> None:
         """Links two joints apart sit a centimetre from each other by design (the base
@@ -121,17 +121,18 @@ class ArmModel:
             manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(group)))
 
     # Positions of the full plant are [arm (6), fingers (2)]; fingers stay open here.
-    def _full_q(self, q_arm: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.asarray(q_arm, float), self._finger_open])
+    def full_q(self, q_arm: np.ndarray) -> np.ndarray:
+        """The plant's positions (arm, then the open fingers) for arm joints q."""
+        return np.concatenate([np.asarray(q_arm, float), self.finger_open])
 
     def tcp_pose(self, q_arm: np.ndarray) -> np.ndarray:
         """X_WG (4x4) of the gripper's tool-centre point at arm configuration q."""
-        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         return self.tcp_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
 
     def min_distance_m(self, q_arm: np.ndarray) -> float:
         """Smallest signed distance between robot geometry and the table or itself."""
-        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.5)
         return min((p.distance for p in pairs), default=0.5)
@@ -162,8 +163,8 @@ class ArmModel:
             ik.AddMinimumDistanceLowerBoundConstraint(min_distance_m, 0.05)
         prog = ik.get_mutable_prog()
         # Fingers open and fixed; arm close to the seed (the shortest joint motion).
-        prog.AddBoundingBoxConstraint(self._finger_open, self._finger_open, q[6:])
-        seed = self._full_q(q_seed)
+        prog.AddBoundingBoxConstraint(self.finger_open, self.finger_open, q[6:])
+        seed = self.full_q(q_seed)
         prog.AddQuadraticErrorCost(np.diag([1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0, 0]), seed, q)
         # A pose out of reach is refused at once, and an infeasible solve gives up early:
         # a good seed converges in a few dozen major iterations.
@@ -180,7 +181,7 @@ class ArmModel:
     def closest_pairs(self, q_arm: np.ndarray, count: int = 3) -> list[tuple[str, str, float]]:
         """The ``count`` closest (geometry, geometry, distance) pairs at q: what a failed
         clearance check ran into."""
-        self.plant.SetPositions(self.plant_context, self._full_q(q_arm))
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
         inspector = query.inspector()
         pairs = sorted(query.ComputeSignedDistancePairwiseClosestPoints(0.5), key=lambda p: p.distance)[:count]

@@ -7,6 +7,7 @@ IK at the handover pose and at the pick from the table, best grasp first.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from functools import lru_cache
 from dataclasses import dataclass, field
@@ -89,6 +90,8 @@ def select_handover_grasp(
     candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region)
     rejected = dict(rejected)
     t_candidates = time.perf_counter() - t0
+    force = grip_force_for_mass_n(object_model.mass_kg)
+    com = np.asarray(object_model.com_O_m)
     # The same grasp picks the object from the table and hands it over (no regrasp).
     if candidates:
         X = np.stack([g.X_OG for g in candidates])
@@ -98,8 +101,6 @@ def select_handover_grasp(
         if n_unpickable:
             rejected["cannot be picked from the table"] = n_unpickable
         # The grasp must also hold the object against gravity's twist while it is lifted.
-        force = grip_force_for_mass_n(object_model.mass_kg)
-        com = np.asarray(object_model.com_O_m)
         holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
                           for g in candidates])
         # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
@@ -124,8 +125,7 @@ def select_handover_grasp(
 
         def feasible(g: GraspCandidate):
             placement = place_handover(imagined.frame_O, real_hand, g.X_OG)
-            margin = gravity_torque_margin(g, placement.X_WO, np.asarray(object_model.com_O_m), object_model.mass_kg,
-                                           grip_force_for_mass_n(object_model.mass_kg))
+            margin = gravity_torque_margin(g, placement.X_WO, com, object_model.mass_kg, force)
             if margin < MIN_TORQUE_MARGIN:
                 return False, "would twist out of the grip at the handover pose (stability)", {}
             lowest = float((mesh_vertices @ placement.X_WO[:3, :3].T + placement.X_WO[:3, 3])[:, 2].min())
@@ -151,10 +151,13 @@ def select_handover_grasp(
         result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1
     placement = place_handover(imagined.frame_O, real_hand, result.grasp.X_OG) if result.feasible else None
+    timings = {"candidates_s": t_candidates, "selection_s": t_select, **result.timings_s, "total_s": time.perf_counter() - t0}
+    # The selection carries the whole stage's time, so whoever holds only it (the
+    # selection system's output) still sees it.
     return HandoverGraspResult(
-        selection=result,
+        selection=dataclasses.replace(result, timings_s=timings),
         placement=placement,
         num_candidates=len(candidates),
         num_pickable=len(pickable_candidates),
-        timings_s={"candidates_s": t_candidates, "selection_s": t_select, **result.timings_s, "total_s": time.perf_counter() - t0},
+        timings_s=timings,
     )

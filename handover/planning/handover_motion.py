@@ -26,7 +26,6 @@ from handover.planning.trajectory import (
     concatenate,
     hold_segment,
     limit_speed_near,
-    max_tcp_speed_near,
     plan_straight,
     plan_transit,
 )
@@ -203,8 +202,8 @@ def plan_handover_motion(
     retreat, retreat_spans = concatenate([back, home])
 
     close = next(s for s in spans if s[0] == "close")
-    near_speed = max(max_tcp_speed_near(arm_carry, delivery, hand_center_W, lim),
-                     max_tcp_speed_near(arm_empty, retreat, hand_center_W, lim))
+    # limit_speed_near measured each segment after retiming; the plan's figure is their max.
+    near_speed = max(s.max_tcp_speed_near_hand_m_s for s in segments + [back, home])
     clearances = [s.min_clearance_m for s in segments + [back, home] if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(

@@ -65,10 +65,6 @@ class Segment:
         return float(self.trajectory.end_time() - self.trajectory.start_time())
 
 
-def _full(arm: ArmModel, q_arm: np.ndarray) -> np.ndarray:
-    return arm._full_q(q_arm)
-
-
 def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     t0, t1 = traj.start_time(), traj.end_time()
     n = max(2, int(math.ceil((t1 - t0) / dt)) + 1)
@@ -76,18 +72,13 @@ def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     return ts, np.column_stack([traj.value(t).ravel()[:6] for t in ts])
 
 
-def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, *, skip_clearance_near_ends_s: float = 0.0) -> float:
+def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits) -> float:
     """Dense check: joint limits and clearance; returns the smallest clearance (m)."""
     ts, qs = dense_samples(traj)
     lo, hi = arm.q_lower[:6], arm.q_upper[:6]
     if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
         raise PlanningError(name, "joint limits exceeded")
-    t0, t1 = ts[0], ts[-1]
-    clear = math.inf
-    for t, q in zip(ts, qs.T):
-        if t - t0 < skip_clearance_near_ends_s or t1 - t < skip_clearance_near_ends_s:
-            continue
-        clear = min(clear, arm.min_distance_m(q))
+    clear = min(arm.min_distance_m(q) for q in qs.T)
     if clear < limits.check_clearance_m:
         raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
                                   f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
@@ -150,14 +141,14 @@ def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, coll
     trajopt.AddDurationCost(1.0)
     trajopt.AddPathLengthCost(0.5)
     lo, hi = arm.q_lower.copy(), arm.q_upper.copy()
-    lo[6:] = hi[6:] = arm._finger_open
+    lo[6:] = hi[6:] = arm.finger_open
     trajopt.AddPositionBounds(lo, hi)
     vmax = np.concatenate([limits.velocity_rad_s, np.full(n - 6, 1e-3)])
     trajopt.AddVelocityBounds(-vmax, vmax)
     amax = np.full(n, limits.acceleration_rad_s2)
     trajopt.AddAccelerationBounds(-amax, amax)
     trajopt.AddDurationConstraint(0.2, max_duration_s)
-    qs, qg = _full(arm, q_start), _full(arm, q_goal)
+    qs, qg = arm.full_q(q_start), arm.full_q(q_goal)
     trajopt.AddPathPositionConstraint(qs, qs, 0.0)
     trajopt.AddPathPositionConstraint(qg, qg, 1.0)
     zero = np.zeros(n)
@@ -170,7 +161,7 @@ def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, coll
         if q_via is None:
             guess = qs[:, None] + (qg - qs)[:, None] * s[None]
         else:
-            qv = _full(arm, q_via)
+            qv = arm.full_q(q_via)
             guess = np.where(s[None] < 0.5, qs[:, None] + (qv - qs)[:, None] * (2 * s[None]),
                              qv[:, None] + (qg - qv)[:, None] * (2 * s[None] - 1))
         dist = float(np.max(np.abs(qg - qs)[:6] / limits.velocity_rad_s))

@@ -40,7 +40,6 @@ class SequencerSystem(LeafSystem):
         self._make = lambda: HandoverSequence(
             q_start, geometry.max_width_m, geometry.min_width_m,
             lambda oid: load_object(oid).mass_kg, lambda oid: grip_force_for_mass_n(load_object(oid).mass_kg), config)
-        self._q_start = np.asarray(q_start, float)
         a = self.DeclareAbstractInputPort
         self._utterance = a("utterance_in", AbstractValue.Make(Utterance()))
         self._hand = a("hand_observation", AbstractValue.Make(HandObservation(found=False)))

@@ -25,6 +25,7 @@ class SimulatedReceiverController(LeafSystem):
 
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3):
+        """``arm_joints``: the arm's translations (x, y, z, as the station builds them)."""
         super().__init__()
         self._grip = grip
         self._hand = set(hand_geometries)
@@ -82,7 +83,7 @@ class SimulatedReceiverController(LeafSystem):
         arm = np.zeros(self._m)
         if x[3] >= 0:
             s = np.clip((t - x[3] - self._take_after_s) / self._take_duration_s, 0.0, 1.0)
-            arm = self._take[: self._m] * (s * s * (3.0 - 2.0 * s))
+            arm = self._take * (s * s * (3.0 - 2.0 * s))
         output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):
