@@ -106,14 +106,14 @@ def _cmd_grasps(args) -> int:
     from handover.hand import sample_receiving_hand
     from handover.imagery.prior import prior_imagined_hand
     from handover.objects import load_object
-    from handover.planning.handover_grasp import select_handover_grasp
+    from handover.planning.handover_grasp import select_over_imagined_hands
 
     obj = load_object(args.object)  # an unknown id fails here, listing the valid ones
     scenario = load_scenario(scenario_path("default"))
     scenario.object.id = args.object
-    mounting = args.mounting or scenario.gripper_mounting
-    scenario.gripper_mounting = mounting
+    scenario.gripper_mounting = args.mounting or scenario.gripper_mounting
     scenario.validate()
+    mounting = scenario.mounting.value  # "auto" resolved for this object
     # The real receiving hand: one the simulated receiver would hold out, from the seed.
     real = sample_receiving_hand(np.random.default_rng(args.seed), side=args.hand, beta=np.zeros(10))
     forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
@@ -131,13 +131,8 @@ def _cmd_grasps(args) -> int:
     t_imagine = time.perf_counter() - t0
     # The imagined hands best first: the first for which a grasp is feasible is kept.
     X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
-    for imagined in hands:
-        result = select_handover_grasp(
-            obj, imagined, real.frame, mounting, X_WO_table,
-            real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
-        )
-        if result.selection.feasible:
-            break
+    result, imagined = select_over_imagined_hands(
+        obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed)
     sel = result.selection
     out = {
         "object": obj.id,
@@ -236,7 +231,8 @@ def main(argv: list[str] | None = None) -> int:
     grasps = sub.add_parser("grasps", help="candidate 2FG7 grasps, selection against the imagined hand, matching")
     grasps.add_argument("--object", required=True, help="object id (see models/objects)")
     grasps.add_argument("--hand", choices=["left", "right"], required=True)
-    grasps.add_argument("--mounting", choices=["inward", "outward"])
+    grasps.add_argument("--mounting", choices=["inward", "outward", "auto"],
+                        help="2FG7 finger mounting (auto: the one with the most grasps that pick the object)")
     grasps.add_argument("--seed", type=int, default=0, help="seed of the receiving hand's pose")
     grasps.add_argument("--imagery", choices=["diffusion", "prior"], default="diffusion", help="the imagined hand's source")
     grasps.add_argument("--json", action="store_true")

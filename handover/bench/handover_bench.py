@@ -55,6 +55,7 @@ class EpisodeRecord:
     reason: str = ""
     task: str = ""
     receiver_grasp_type: str = ""
+    mounting: str = ""  # the 2FG7 finger mounting used (the scenario's "auto" resolved)
     stages: dict = field(default_factory=dict)
     times_s: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
@@ -124,6 +125,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     scenario.seed = rec.seed
     scenario.validate()
     true_hand = sample_receiver_hand(scenario)
+    rec.mounting = scenario.mounting.value
     rec.receiver_grasp_type = true_hand.grasp_type.value
     strategy = {"no_hand_avoidance": "quality", "random_grasp": "random"}.get(rec.ablation, "objective")
     if record_html and meshcat is None:

@@ -44,6 +44,14 @@ class SequencerConfig:
     # A protective stop on the flange force, as the UR controller's force limit does; below
     # ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
     max_flange_force_n: float = 80.0
+    # The last approach into the hand is guarded: when the hand pushes back (the flange
+    # force departs this far from the carried load at rest) the arm stops there and waits
+    # for the grip. The approach's own motion moves the reading by up to ~17 N in the
+    # simulation, so this sits above that and well below the protective stop.
+    touch_force_n: float = 25.0
+    touch_ignore_s: float = 0.20  # the approach's start jerks the flange; the hand is still centimetres away
+    touch_hold_s: float = 0.05  # a push, not a jolt: it lasts
+    touch_baseline_s: float = 0.10  # the load at rest, at the end of the pause before the hand
 
 
 @dataclass
@@ -90,6 +98,11 @@ class _Memory:
     q_hold: np.ndarray | None = None
     plan: object = None
     failed_after_pick: bool = False
+    approach_span: tuple | None = None  # (start, end) of the final approach in the delivery
+    approach_samples: list = field(default_factory=list)
+    retreat_offset_s: float = 0.0  # where the retreat starts (later when stopped at first touch)
+    touched_early_s: float | None = None  # how far short of the planned end the touch stopped it
+    t_touch_start: float | None = None
 
 
 class HandoverSequence:
@@ -116,6 +129,7 @@ class HandoverSequence:
         new.out.q_command = None if self.out.q_command is None else self.out.q_command.copy()
         new.m = copy.copy(self.m)
         new.m.wrench_samples = list(self.m.wrench_samples)
+        new.m.approach_samples = list(self.m.approach_samples)
         return new
 
     # ------------------------------------------------------------------ helpers
@@ -147,6 +161,28 @@ class HandoverSequence:
     def _next_request(self) -> int:
         self.m.request += 1
         return self.m.request
+
+    def _touched_on_approach(self, tau: float, wrench: np.ndarray) -> bool:
+        """On the final approach: has the object met the hand? Then hold here, and let the
+        retreat (that approach reversed) start where the arm stopped."""
+        m, span = self.m, self.m.approach_span
+        w = np.asarray(wrench, float)[:3]
+        if span is None or not np.all(np.isfinite(w)):
+            return False
+        if span[0] - self.cfg.touch_baseline_s <= tau < span[0]:  # the arm at rest before the hand
+            m.approach_samples.append(w)
+            return False
+        if not (span[0] + self.cfg.touch_ignore_s <= tau < span[1]) or not m.approach_samples:
+            return False
+        if np.linalg.norm(w - np.mean(m.approach_samples, axis=0)) < self.cfg.touch_force_n:
+            m.t_touch_start = None
+            return False
+        m.t_touch_start = tau if m.t_touch_start is None else m.t_touch_start
+        if tau - m.t_touch_start < self.cfg.touch_hold_s:
+            return False
+        m.retreat_offset_s = span[1] - tau
+        m.touched_early_s = span[1] - tau
+        return True
 
     # ------------------------------------------------------------------ the machine
     def step(self, x: SequencerInputs) -> SequencerOutputs:
@@ -205,6 +241,7 @@ class HandoverSequence:
                     self._fail(t, f"no collision-free trajectory ({r.segment}: {r.reason})")
                 else:
                     m.plan = r.plan
+                    m.approach_span = next(((a, b) for name, a, b in r.plan.delivery_spans if name == "approach the hand"), None)
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
@@ -226,7 +263,7 @@ class HandoverSequence:
             if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
                 return o
-            if tau >= plan.delivery_s:
+            if self._touched_on_approach(tau, x.wrench) or tau >= plan.delivery_s:
                 m.wrench_samples, m.wrench_base = [], None
                 self._enter(Stage.WAITING_FOR_GRIP, t)
         elif s == Stage.WAITING_FOR_GRIP:
@@ -266,6 +303,7 @@ class HandoverSequence:
         elif s == Stage.RETREATING:
             tau = t - m.t_stage
             plan = m.plan
+            tau += m.retreat_offset_s
             o.q_command = plan.retreat.value(min(tau, plan.retreat_s)).ravel()
             if tau >= plan.retreat_s + self.cfg.settle_s:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)

@@ -143,6 +143,9 @@ class HardwareConfig:
     servo_rate_hz: float = 500.0
 
 
+AUTO_MOUNTING = "auto"
+
+
 @dataclass
 class Scenario:
     name: str = "default"
@@ -159,6 +162,13 @@ class Scenario:
 
     @property
     def mounting(self) -> FingerMounting:
+        """The 2FG7 finger mounting; "auto" picks, for the scenario's object, the mounting
+        with the most grasps that pick it from the table (fit the fingers that way)."""
+        if self.gripper_mounting == AUTO_MOUNTING:
+            from handover.diagrams.station import object_pose_on_table
+            from handover.planning.handover_grasp import best_mounting
+
+            return best_mounting(self.object.id, object_pose_on_table(self).GetAsMatrix4())
         return FingerMounting(self.gripper_mounting)
 
     def validate(self) -> "Scenario":
@@ -167,8 +177,9 @@ class Scenario:
         def bad(field_name: str, value, valid: str):
             raise ScenarioError(f"scenario {self.name!r}: field '{field_name}' is {value!r}; {valid}")
 
-        if self.gripper_mounting not in {m.value for m in FingerMounting}:
-            bad("gripper_mounting", self.gripper_mounting, "valid: " + ", ".join(m.value for m in FingerMounting))
+        if self.gripper_mounting not in {m.value for m in FingerMounting} | {AUTO_MOUNTING}:
+            bad("gripper_mounting", self.gripper_mounting,
+                "valid: " + ", ".join([m.value for m in FingerMounting] + [AUTO_MOUNTING]))
         if self.object.id not in OBJECT_IDS:
             bad("object.id", self.object.id, "valid ids: " + ", ".join(OBJECT_IDS))
         if not (0.0 < self.time_step_s <= 0.01):

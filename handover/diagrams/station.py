@@ -267,11 +267,24 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive))
     # Taking the object: up, and towards the person (who stands across the table, +x).
     r = scenario.receiver
+    # What the person sees coming into the hand: the hand's surface (the true pose, in the
+    # palm frame: the fingers hold still until the grip starts) and the object's.
+    from handover.hand.rotations import axis_angle_to_matrix_np
+    from handover.objects import load_object
+
+    R_WP = axis_angle_to_matrix_np(hand.pose.theta_rad[0])
+    hand_P = (hand.vertices_W_m[::4] - hand.pose.translation_m) @ R_WP
+    obj_model = load_object(scenario.object.id)
+    obj_body = plant.GetBodyByName(f"{obj_model.id}_body", object_instance)
+    obj_points = np.asarray(obj_model.mesh.vertices)
+    obj_points = obj_points[:: max(1, len(obj_points) // 400)]
+    proximity = (int(plant.GetBodyByName("palm", instance).index()), hand_P, int(obj_body.index()), obj_points)
     controller = builder.AddNamedSystem(
         "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
-                                                           arm_joints=len(RECEIVER_ARM_JOINTS))
+                                                           arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity)
     )
+    builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     controller.set_geometry_bodies(body_of, digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
     builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("hand_state"))

@@ -18,11 +18,12 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
-from handover.planning.pick import grip_force_for_mass_n, gravity_torque_margin
+from handover.planning.pick import carry_torque_margin, grip_force_for_mass_n, gravity_torque_margin
 
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
+MIN_CARRY_TORQUE_MARGIN = 2.0  # all along the carry's turn, with the patch radius capped
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 
@@ -46,6 +47,50 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     config = GraspSearchConfig(avoid_usage_region=avoid_usage_region, num_seed_points=400, num_approach_angles=8, seed=seed)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config)
     return tuple(candidates), rejected
+
+
+def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: GripperGeometry) -> tuple[np.ndarray, dict]:
+    """Which grasps pick the object from the table and hold it there (the same grasp picks
+    it and hands it over: no regrasp), and why the others do not."""
+    rejected: dict[str, int] = {}
+    if not candidates:
+        return np.zeros(0, dtype=bool), rejected
+    force = grip_force_for_mass_n(object_model.mass_kg)
+    com = np.asarray(object_model.com_O_m)
+    X = np.stack([g.X_OG for g in candidates])
+    up = (X_WO_table[None] @ X)[:, 2, 2]
+    pickable = clears_support(X, X_WO_table, gripper, GraspSearchConfig.support_clearance_m) & (up <= 0.3)
+    n_unpickable = int((~pickable).sum())
+    if n_unpickable:
+        rejected["cannot be picked from the table"] = n_unpickable
+    # The grasp must also hold the object against gravity's twist while it is lifted.
+    holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
+                      for g in candidates])
+    # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
+    holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
+    n_twist = int((pickable & ~holds).sum())
+    if n_twist:
+        rejected["would twist or slide out of the grip when lifted (stability)"] = n_twist
+    return pickable & holds, rejected
+
+
+@lru_cache(maxsize=64)
+def _pickable_count(object_id: str, mounting: FingerMounting, X_key: tuple) -> int:
+    from handover.objects import load_object
+
+    obj = load_object(object_id)
+    candidates, _ = handover_grasp_candidates(obj, mounting)
+    mask, _ = table_pickable(candidates, obj, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
+    return int(mask.sum())
+
+
+def best_mounting(object_id: str, X_WO_table: np.ndarray) -> FingerMounting:
+    """The 2FG7 finger mounting with the most grasps that pick this object from the table
+    (inward when neither has any). The fingers are turned by hand on the real gripper:
+    this says which way to fit them for the object."""
+    key = tuple(np.round(np.asarray(X_WO_table, float), 6).ravel())
+    counts = {m: _pickable_count(object_id, m, key) for m in (FingerMounting.INWARD, FingerMounting.OUTWARD)}
+    return max(counts, key=lambda m: (counts[m], m == FingerMounting.INWARD))
 
 
 def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
@@ -92,26 +137,9 @@ def select_handover_grasp(
     t_candidates = time.perf_counter() - t0
     force = grip_force_for_mass_n(object_model.mass_kg)
     com = np.asarray(object_model.com_O_m)
-    # The same grasp picks the object from the table and hands it over (no regrasp).
-    if candidates:
-        X = np.stack([g.X_OG for g in candidates])
-        up = (X_WO_table[None] @ X)[:, 2, 2]
-        pickable = clears_support(X, X_WO_table, gripper, GraspSearchConfig.support_clearance_m) & (up <= 0.3)
-        n_unpickable = int((~pickable).sum())
-        if n_unpickable:
-            rejected["cannot be picked from the table"] = n_unpickable
-        # The grasp must also hold the object against gravity's twist while it is lifted.
-        holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
-                          for g in candidates])
-        # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
-        holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
-        n_twist = int((pickable & ~holds).sum())
-        if n_twist:
-            rejected["would twist or slide out of the grip when lifted (stability)"] = n_twist
-        pickable &= holds
-        pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
-    else:
-        pickable_candidates = []
+    pickable, why_not = table_pickable(candidates, object_model, X_WO_table, gripper)
+    rejected.update(why_not)
+    pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
     feasible = None
     if check_reach:
         arm = ArmModel(
@@ -128,6 +156,8 @@ def select_handover_grasp(
             margin = gravity_torque_margin(g, placement.X_WO, com, object_model.mass_kg, force)
             if margin < MIN_TORQUE_MARGIN:
                 return False, "would twist out of the grip at the handover pose (stability)", {}
+            if carry_torque_margin(g, X_WO_table, placement.X_WO, com, object_model.mass_kg, force) < MIN_CARRY_TORQUE_MARGIN:
+                return False, "would creep out of the grip while the carry turns it (stability)", {}
             lowest = float((mesh_vertices @ placement.X_WO[:3, :3].T + placement.X_WO[:3, 3])[:, 2].min())
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
@@ -161,3 +191,25 @@ def select_handover_grasp(
         num_pickable=len(pickable_candidates),
         timings_s=timings,
     )
+
+
+def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray,
+                               **kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
+    """The imagined hands best first: the first for which a grasp is feasible is kept (the
+    imagery proposes several configurations; the robot uses the first it can carry out).
+    Returns that result and hand, or the first hand's result when none has one; the
+    timings add up every hand tried."""
+    if not hands:
+        raise ValueError("select_over_imagined_hands needs at least one imagined hand")
+    first, total, tried = None, 0.0, 0
+    for imagined in hands:
+        result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table, **kwargs)
+        total += result.timings_s.get("total_s", 0.0)
+        tried += 1
+        first = first or (result, imagined)
+        if result.selection.feasible:
+            break
+    else:
+        result, imagined = first
+    timings = {**result.timings_s, "total_s": total, "hands_tried": float(tried)}
+    return dataclasses.replace(result, selection=dataclasses.replace(result.selection, timings_s=timings), timings_s=timings), imagined

@@ -28,6 +28,7 @@ from handover.planning.trajectory import (
     limit_speed_near,
     plan_straight,
     plan_transit,
+    reversed_segment,
 )
 
 
@@ -37,10 +38,10 @@ class HandoverMotionConfig:
     lift_height_m: float = 0.08
     prehandover_distances_m: tuple[float, ...] = (0.08, 0.12)  # the final approach, along the gripper's axis
     prehandover_lift_offs_m: tuple[float, ...] = (0.0, 0.04, 0.08)  # ... and off the palm
-    retreat_distance_m: float = 0.10
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
     carry_acceleration_rad_s2: float = 3.0
+    settle_before_hand_s: float = 0.3
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
@@ -125,7 +126,6 @@ def plan_handover_motion(
     X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
     X_lift = X_WG_grasp.copy()
     X_lift[2, 3] += config.lift_height_m
-    X_retreat = _backed_off(X_WG_handover, config.retreat_distance_m)
 
     t0 = time.perf_counter()
     ik = {}
@@ -181,24 +181,28 @@ def plan_handover_motion(
     carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=(None, *carry_via))
     timings["carry"] = time.perf_counter() - t0
     segments.append(carry)
+    # A pause before the hand: the arm settles, so the guarded approach starts from a
+    # still load on the flange (the carry's inertia shows there for a moment).
+    segments.append(hold_segment("settle before the hand", r.q, config.settle_before_hand_s))
     # Into the hand: the object enters the receiver's grasp, so only the robot itself is
     # checked against the hand (arm_empty).
     final = plan_straight(arm_empty, "approach the hand", r.q, X_WG_handover, lim,
                           tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
     segments.append(final)
     segments = [limit_speed_near(arm_carry if s.name in ("lift", "carry to the person") else arm_empty, s, hand_center_W, lim)
-                if s.name != "close" else s for s in segments]
+                if s.name not in ("close", "settle before the hand") else s for s in segments]
     delivery, spans = concatenate(segments)
     q_handover = final.trajectory.value(final.trajectory.end_time()).ravel()
 
+    # The retreat goes back the way the object came in: the final approach reversed (so a
+    # guarded approach that stops early at first touch retreats from where it stopped, by
+    # starting the retreat part-way in), then home.
     t0 = time.perf_counter()
-    back = plan_straight(arm_empty, "retreat from the hand", q_handover, X_retreat, lim,
-                         tcp_speed_m_s=lim.near_hand_tcp_speed_m_s, min_distance_m=0.003)
-    q_back = back.trajectory.value(back.trajectory.end_time()).ravel()
-    home = plan_transit(arm_empty, "return home", q_back, q_home, lim)
-    home = limit_speed_near(arm_empty, home, hand_center_W, lim)
+    back = reversed_segment(segments[-1], "retreat from the hand")
+    # Home as if still carrying the object: a failed handover takes it back this way.
+    home = plan_transit(arm_carry, "return home", r.q, q_home, lim)
+    home = limit_speed_near(arm_carry, home, hand_center_W, lim)
     timings["retreat"] = time.perf_counter() - t0
-    back = limit_speed_near(arm_empty, back, hand_center_W, lim)
     retreat, retreat_spans = concatenate([back, home])
 
     close = next(s for s in spans if s[0] == "close")

@@ -84,6 +84,33 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
     return capacity / max(torque, 1e-9)
 
 
+# The simulated pads are stiff (a thin rubber face on aluminium): on a curved or split
+# surface their contact patches measured 0.3-2 cm^2 in the handover simulation (RMS
+# radius ~3 mm), smaller than the point-cloud band suggests, and a 0.6 kg hammer held
+# 4 cm from its centre of mass crept out of the grip during the carry: the carry check
+# counts at most this radius.
+CARRY_PATCH_RADIUS_CAP_M = 0.003
+
+
+def carry_torque_margin(g: GraspCandidate, X_WO_start: np.ndarray, X_WO_end: np.ndarray, com_O: np.ndarray, mass_kg: float,
+                        grip_force_n: float, samples: int = 7) -> float:
+    """The smallest holding-over-gravity torque margin about the closing axis while the
+    object turns from ``X_WO_start`` (the table) to ``X_WO_end`` (the handover), its
+    orientation interpolated (slerp) between them as the carry turns it; the contact patch
+    counted at most ``CARRY_PATCH_RADIUS_CAP_M``."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    capped = dataclasses.replace(g, contact_patch_radius_m=min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([X_WO_start[:3, :3], X_WO_end[:3, :3]])))
+    margins = []
+    for s, R in zip(np.linspace(0.0, 1.0, samples), slerp(np.linspace(0.0, 1.0, samples)).as_matrix()):
+        X = np.eye(4)
+        X[:3, :3] = R
+        X[:3, 3] = (1 - s) * X_WO_start[:3, 3] + s * X_WO_end[:3, 3]
+        margins.append(gravity_torque_margin(capped, X, com_O, mass_kg, grip_force_n))
+    return float(min(margins))
+
+
 def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, torque_margin: float) -> float:
     """Prefer grasps from above, near the centre of mass, that resist twisting well."""
     X_WG = X_WO @ g.X_OG

@@ -230,6 +230,18 @@ def plan_straight(
     return seg
 
 
+def reversed_segment(seg: Segment, name: str) -> Segment:
+    """The same path travelled backwards in the same time: each cubic piece is reproduced
+    exactly by a Hermite cubic through its ends with the velocities negated."""
+    traj = seg.trajectory
+    t = np.asarray(traj.get_segment_times())
+    q = np.column_stack([traj.value(ti).ravel() for ti in t])
+    v = np.column_stack([traj.EvalDerivative(ti, 1).ravel() for ti in t])
+    T0, T1 = t[0], t[-1]
+    rev = PiecewisePolynomial.CubicHermite((T1 - t[::-1]) + 0.0, q[:, ::-1], -v[:, ::-1])
+    return Segment(name, rev, 0.0, seg.min_clearance_m, seg.max_tcp_speed_near_hand_m_s)
+
+
 def hold_segment(name: str, q: np.ndarray, duration_s: float) -> Segment:
     q = np.asarray(q, float)
     return Segment(name, PiecewisePolynomial.FirstOrderHold([0.0, duration_s], np.column_stack([q, q])))
@@ -251,7 +263,11 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     kernel = np.ones(7) / 7.0
     new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
     new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
-    traj = PiecewisePolynomial.CubicShapePreserving(new_t, qs, zero_end_point_derivatives=True)
+    # A C2 spline: continuous accelerations, so the flange feels no jerks (a shape-
+    # preserving cubic through dense samples jolts the tool by 10-15 N, which would
+    # drown the touch the guarded approach listens for).
+    v0 = np.zeros(qs.shape[0])
+    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
     out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))
     out.max_tcp_speed_near_hand_m_s = max_tcp_speed_near(arm, traj, p_W_hand, limits)
     return out

@@ -11,7 +11,7 @@ from pydrake.systems.framework import LeafSystem
 from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig
 from handover.objects import load_object
-from handover.planning.handover_grasp import observed_hand_obstacles, select_handover_grasp
+from handover.planning.handover_grasp import observed_hand_obstacles, select_over_imagined_hands
 from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
 
@@ -20,9 +20,12 @@ class GraspSelectionSystem(LeafSystem):
     """Selects the handover grasp when a new request arrives.
 
     Inputs: `request` (1: a sequence number; selection reruns only when it changes),
-    `object_id` (str), `imagined_hand` (ImaginedHand, object frame), `real_hand`
-    (HandObservation, world), `object_pose_on_table` (RigidTransform X_WO).
-    Output: `grasp_selection` (GraspSelection), from state."""
+    `object_id` (str), `imagination` (Imagination: its hands are tried best first, and
+    the first with a feasible grasp is kept) or, when that is not connected,
+    `imagined_hand` (ImaginedHand, object frame); `real_hand` (HandObservation, world),
+    `object_pose_on_table` (RigidTransform X_WO).
+    Outputs, from state: `grasp_selection` (GraspSelection) and `imagined_hand` (the hand
+    it was selected against, which matching must carry onto the real one)."""
 
     def __init__(self, mounting: FingerMounting | str, *, check_reach: bool = True, period_s: float = 0.05, seed: int = 0,
                  selection: SelectionConfig = SelectionConfig(), avoid_usage_region: bool = True):
@@ -34,11 +37,25 @@ class GraspSelectionSystem(LeafSystem):
         self._check_reach = check_reach
         self._seed = seed
         self._object_id = self.DeclareAbstractInputPort("object_id", AbstractValue.Make(""))
+        from handover.types import Imagination
+
+        self._imagination = self.DeclareAbstractInputPort("imagination", AbstractValue.Make(Imagination(False, "")))
         self._imagined = self.DeclareAbstractInputPort("imagined_hand", AbstractValue.Make(_placeholder_hand()))
         self._real = self.DeclareAbstractInputPort("real_hand", AbstractValue.Make(HandObservation(found=False)))
         self._X_WO = self.DeclareAbstractInputPort("object_pose_on_table", AbstractValue.Make(RigidTransform()))
         self._result = self.DeclareAbstractState(AbstractValue.Make(GraspSelection(False, reason="no request yet")))
+        self._used_hand = self.DeclareAbstractState(AbstractValue.Make(_placeholder_hand()))
         self.DeclareStateOutputPort("grasp_selection", self._result)
+        self.DeclareStateOutputPort("imagined_hand", self._used_hand)
+
+    def _hands(self, context) -> list[ImaginedHand]:
+        if self._imagination.HasValue(context):
+            imagination = self._imagination.Eval(context)
+            if imagination.ok and imagination.hands:
+                return list(imagination.hands)
+        if self._imagined.HasValue(context):
+            return [self._imagined.Eval(context)]
+        return []
 
     def _update(self, context, state, seq):
         real: HandObservation = self._real.Eval(context)
@@ -46,14 +63,19 @@ class GraspSelectionSystem(LeafSystem):
             result = GraspSelection(False, reason=f"no feasible grasp: no receiving hand seen ({real.reason or 'no observation'})")
         else:
             obj = load_object(self._object_id.Eval(context))
-            imagined: ImaginedHand = self._imagined.Eval(context)
-            hand_surface, forearm = observed_hand_obstacles(real)
-            result = select_handover_grasp(
-                obj, imagined, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
-                real_hand_vertices_W=hand_surface, forearm_W=forearm,
-                check_reach=self._check_reach, seed=self._seed, selection=self._selection,
-                avoid_usage_region=self._avoid_usage_region,
-            ).selection
+            hands = self._hands(context)
+            if not hands:
+                result = GraspSelection(False, reason="no feasible grasp: no imagined hand to select against")
+            else:
+                hand_surface, forearm = observed_hand_obstacles(real)
+                found, used = select_over_imagined_hands(
+                    obj, hands, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
+                    real_hand_vertices_W=hand_surface, forearm_W=forearm,
+                    check_reach=self._check_reach, seed=self._seed, selection=self._selection,
+                    avoid_usage_region=self._avoid_usage_region,
+                )
+                result = found.selection
+                state.get_mutable_abstract_state(self._used_hand).set_value(used)
         state.get_mutable_abstract_state(self._result).set_value(result)
 
 

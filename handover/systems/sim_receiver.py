@@ -1,7 +1,9 @@
 """LeafSystem adapter over handover.control.receiver: the simulated person's hand.
 
 It is part of the simulated world (as the person is), so it senses touch from the
-scene's geometry: the object touching any of its hand's geometries starts the grip.
+scene's geometry: the object touching any of its hand's geometries starts the grip, and
+so does the object arriving within ``reach_m`` of the hand's surface (a person sees it
+come into the hand and closes around it; they do not wait to be poked).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from handover.control.receiver import ReceiverGrip, is_holding, settle_on_contact
@@ -24,9 +27,18 @@ class SimulatedReceiverController(LeafSystem):
     towards the person), which is how the robot feels the object being taken."""
 
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
-                 take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3):
-        """``arm_joints``: the arm's translations (x, y, z, as the station builds them)."""
+                 take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
+                 proximity=None, reach_m: float = 0.015):
+        """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
+        ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
+        object body index, object surface points in its frame (N, 3)); with it, the
+        ``body_poses`` input (the plant's) is declared and the object coming within
+        ``reach_m`` of the hand starts the grip."""
         super().__init__()
+        self._proximity = proximity
+        self._reach_m = reach_m
+        if proximity is not None:
+            self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._grip = grip
         self._hand = set(hand_geometries)
         self._palm = set(palm_geometries)
@@ -63,7 +75,7 @@ class SimulatedReceiverController(LeafSystem):
             touching_bodies.add(self._body_of.get(hand_id, hand_id))
             digits.add(self._digit_of.get(hand_id, ""))
             palm |= hand_id in self._palm
-        if touching_bodies and x[0] < 0:
+        if x[0] < 0 and (touching_bodies or self._object_within_reach(context)):
             x[0] = context.get_time()
         x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
         x[2] = len(touching_bodies)
@@ -74,6 +86,21 @@ class SimulatedReceiverController(LeafSystem):
             targets = self._grip.target(context.get_time(), x[0])
             _, x[4:] = settle_on_contact(targets, q_now, digits, x[4:])
         discrete_state.get_mutable_vector().SetFromVector(x)
+
+    def _object_within_reach(self, context) -> bool:
+        if self._proximity is None:
+            return False
+        palm, hand_P, obj, obj_O = self._proximity
+        poses = self._poses.Eval(context)
+        X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
+        hand_W = hand_P @ X_WP[:3, :3].T + X_WP[:3, 3]
+        obj_W = obj_O @ X_WO[:3, :3].T + X_WO[:3, 3]
+        lo, hi = hand_W.min(axis=0) - self._reach_m, hand_W.max(axis=0) + self._reach_m
+        near = obj_W[np.all((obj_W >= lo) & (obj_W <= hi), axis=1)]
+        if not len(near):
+            return False
+        d2 = ((near[:, None, :] - hand_W[None]) ** 2).sum(axis=-1)
+        return bool(d2.min() <= self._reach_m**2)
 
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()

@@ -4,7 +4,7 @@
 # the receiver's seed.
 name: handover
 time_step_s: 0.002
-gripper_mounting: inward
+gripper_mounting: auto  # per object, the finger mounting with the most grasps that pick it
 object:
   id: hammer
   x_m: 0.15

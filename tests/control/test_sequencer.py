@@ -14,9 +14,13 @@ Q1 = np.full(6, 0.2)
 
 
 def _plan():
+    """Q0 -> Q1 in a second, the last 0.4 s the approach into the hand; the retreat is that
+    approach reversed (back to 0.6 Q1), then home, as the planner makes it."""
     line = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q0, Q1]))
-    back = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q1, Q0]))
-    return SimpleNamespace(delivery=line, delivery_s=1.0, retreat=back, retreat_s=1.0, t_close_start_s=0.3, t_close_end_s=0.5)
+    back = PiecewisePolynomial.FirstOrderHold([0.0, 0.4, 1.0], np.column_stack([Q1, 0.6 * Q1, Q0]))
+    spans = [("to pre-grasp", 0.0, 0.3), ("close", 0.3, 0.5), ("settle before the hand", 0.5, 0.6), ("approach the hand", 0.6, 1.0)]
+    return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
+                           t_close_start_s=0.3, t_close_end_s=0.5)
 
 
 class Script:
@@ -103,3 +107,33 @@ def test_a_force_beyond_the_limit_is_a_protective_stop():
 def test_an_empty_gripper_stops_the_delivery():
     seq, _ = _run(Script(width=0.0005))
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
+
+
+def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retreat_starts_from_it():
+    class HandInTheWay(Script):
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage >= 0.85:
+                x.wrench = x.wrench + np.array([-30.0, 0.0, 0.0, 0, 0, 0])  # pushed back, below the protective stop
+            return x
+
+    seq, _ = _run(HandInTheWay(weight_taken_at=3.0))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    early = seq.m.touched_early_s
+    assert early is not None and 0.05 < early < 0.15  # stopped ~0.1 s short of the planned end
+    # The retreat picks up the reversed approach where the arm stopped: no jump back to Q1.
+    stop_q = _plan().delivery.value(1.0 - early).ravel()
+    assert np.allclose(_plan().retreat.value(seq.m.retreat_offset_s).ravel(), stop_q, atol=1e-9)
+
+
+def test_a_jolt_at_the_start_of_the_approach_is_not_taken_for_the_hand():
+    class Jolt(Script):
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            tau = t - seq.m.t_stage
+            if seq.status.stage == Stage.DELIVERING and (0.62 <= tau < 0.70 or 0.9 <= tau < 0.93):
+                x.wrench = x.wrench + np.array([0.0, 30.0, 0.0, 0, 0, 0])
+            return x
+
+    seq, _ = _run(Jolt(weight_taken_at=3.0))
+    assert seq.status.stage == Stage.DONE and seq.m.touched_early_s is None
