@@ -52,3 +52,28 @@ def test_no_hand_seen_is_no_feasible_grasp_with_the_reason():
     selection.ExecuteForcedEvents(context)
     result = selection.GetOutputPort("grasp_selection").Eval(context)
     assert not result.feasible and "no receiving hand" in result.reason
+
+
+def test_the_selection_tries_the_imagined_hands_in_order_and_reports_the_one_it_used():
+    import dataclasses
+
+    from handover.types import Imagination
+
+    obj = load_object("hammer")
+    usable = prior_imagined_hand(obj, "right")
+    # A hand "all over" the object: no gripper keeps 2 cm from it.
+    smothering = dataclasses.replace(usable, vertices_O_m=obj.sample_point_cloud(512, 0).points_O_m, source="smothering")
+    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
+    observation = HandObservation(found=True, side=real.side, frame=real.frame, keypoints_W_m=real.keypoints_W_m, pose=real.pose)
+    selection = GraspSelectionSystem("inward")
+    context = selection.CreateDefaultContext()
+    selection.GetInputPort("object_id").FixValue(context, "hammer")
+    selection.GetInputPort("imagination").FixValue(context, Imagination(True, "task", hands=(smothering, usable)))
+    selection.GetInputPort("real_hand").FixValue(context, observation)
+    selection.GetInputPort("object_pose_on_table").FixValue(context, RigidTransform([0.45, -0.15, 0.0]))
+    selection.GetInputPort("request").FixValue(context, [1.0])
+    selection.ExecuteForcedEvents(context)
+    result = selection.GetOutputPort("grasp_selection").Eval(context)
+    assert result.feasible, result.reason
+    assert result.timings_s["hands_tried"] == 2
+    assert selection.GetOutputPort("imagined_hand").Eval(context).source == usable.source

@@ -73,3 +73,17 @@ def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
     p_end = cup.EvalPoseInWorld(plant_context).translation()
     assert np.linalg.norm(p_end - p_held) < 0.01  # held still, not sliding out
     assert p_end[2] > 0.05  # not on the table
+
+
+def test_the_receiver_starts_closing_when_the_object_comes_within_reach_of_its_hand():
+    from handover.control.receiver import ReceiverGrip
+    from handover.systems.sim_receiver import SimulatedReceiverController
+
+    q = np.zeros(len(receiver_hand.receiver_joints()))
+    hand_P = np.array([[0.0, 0.0, 0.0], [0.08, 0.0, 0.0]])  # two points on the hand, palm frame
+    object_O = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])
+    controller = SimulatedReceiverController(ReceiverGrip(q, q), [], [], [], proximity=(0, hand_P, 1, object_O), reach_m=0.015)
+    context = controller.CreateDefaultContext()
+    for gap, expected in ((0.010, True), (0.030, False)):
+        controller.GetInputPort("body_poses").FixValue(context, [RigidTransform([0.5, 0.0, 0.2]), RigidTransform([0.58, 0.0, 0.2 + gap])])
+        assert controller._object_within_reach(context) == expected, gap
