@@ -114,6 +114,16 @@ def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 
+def reach_check_arm(mounting, real_hand_vertices_W: np.ndarray | None, forearm_W) -> ArmModel:
+    """The UR5e with the receiving hand (spheres over its surface) and forearm (a capsule)
+    as obstacles, for the IK checks at the handover and the pick."""
+    return ArmModel(
+        mounting,
+        sphere_obstacles_W=None if real_hand_vertices_W is None else hand_obstacle_spheres(real_hand_vertices_W),
+        capsule_obstacles_W=() if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),),
+    )
+
+
 def select_handover_grasp(
     object_model,
     imagined: ImaginedHand,
@@ -129,7 +139,10 @@ def select_handover_grasp(
     seed: int = 0,
     selection: SelectionConfig = SelectionConfig(),
     avoid_usage_region: bool = True,
+    arm: ArmModel | None = None,
 ) -> HandoverGraspResult:
+    """``arm``: the reach checks' collision model (``reach_check_arm``), when the caller
+    already has one for this hand; else it is built here."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
     candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region)
@@ -142,11 +155,7 @@ def select_handover_grasp(
     pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
     feasible = None
     if check_reach:
-        arm = ArmModel(
-            mounting,
-            sphere_obstacles_W=None if real_hand_vertices_W is None else hand_obstacle_spheres(real_hand_vertices_W),
-            capsule_obstacles_W=() if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),),
-        )
+        arm = arm if arm is not None else reach_check_arm(mounting, real_hand_vertices_W, forearm_W)
         q_seed = np.asarray(q_seed if q_seed is not None else [0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
 
         mesh_vertices = np.asarray(object_model.mesh.vertices)
@@ -202,6 +211,10 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
     first, total, tried = None, 0.0, 0
+    t0 = time.perf_counter()
+    if kwargs.get("check_reach", True) and kwargs.get("arm") is None:  # one collision model for every hand tried
+        kwargs["arm"] = reach_check_arm(mounting, kwargs.get("real_hand_vertices_W"), kwargs.get("forearm_W"))
+    total += time.perf_counter() - t0
     for imagined in hands:
         result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table, **kwargs)
         total += result.timings_s.get("total_s", 0.0)
