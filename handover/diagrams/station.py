@@ -282,9 +282,11 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     controller = builder.AddNamedSystem(
         "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
-                                                           arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity)
+                                                           arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
+                                                           palm_normal_W=hand.frame.palm_normal)
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))
     controller.set_geometry_bodies(body_of, digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
     builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("hand_state"))

@@ -3,7 +3,9 @@
 It is part of the simulated world (as the person is), so it senses touch from the
 scene's geometry: the object touching any of its hand's geometries starts the grip, and
 so does the object arriving within ``reach_m`` of the hand's surface (a person sees it
-come into the hand and closes around it; they do not wait to be poked).
+come into the hand and closes around it; they do not wait to be poked). Then the hand
+also moves to meet it: the arm closes the gap between the hand's surface and the object
+over ``meet_s``, as a person's hand meets an object held out to it.
 """
 
 from __future__ import annotations
@@ -28,17 +30,20 @@ class SimulatedReceiverController(LeafSystem):
 
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
-                 proximity=None, reach_m: float = 0.015):
+                 proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0)):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
-        ``body_poses`` input (the plant's) is declared and the object coming within
-        ``reach_m`` of the hand starts the grip."""
+        ``body_poses`` and ``body_spatial_velocities`` inputs (the plant's) are declared,
+        and the object held still within ``reach_m`` of the hand starts the grip."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
         if proximity is not None:
+            from pydrake.multibody.math import SpatialVelocity
+
             self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+            self._velocities = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         self._grip = grip
         self._hand = set(hand_geometries)
         self._palm = set(palm_geometries)
@@ -52,8 +57,13 @@ class SimulatedReceiverController(LeafSystem):
         self._take_after_s, self._take_duration_s = take_after_s, take_duration_s
         self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
         self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
-        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, held_since_s (-1), frozen targets (n, NaN: free)]
-        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0], np.full(n, np.nan)]))
+        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, held_since_s (-1),
+        #  frozen targets (n, NaN: free), the arm's move to meet the object (3)]
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
+        self._meet_s = meet_s
+        self._still_m_s = 0.02
+        self._press_m = 0.008  # the collision capsules sit inside the skin the distance is measured to
+        self._palm_normal_W = np.asarray(palm_normal_W, float)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareVectorOutputPort("desired_state", 2 * (n + arm_joints), self._calc_desired,
                                      {self.time_ticket(), self.xd_ticket()})
@@ -75,8 +85,15 @@ class SimulatedReceiverController(LeafSystem):
             touching_bodies.add(self._body_of.get(hand_id, hand_id))
             digits.add(self._digit_of.get(hand_id, ""))
             palm |= hand_id in self._palm
-        if x[0] < 0 and (touching_bodies or self._object_within_reach(context)):
-            x[0] = context.get_time()
+        if x[0] < 0:
+            gap = self._gap_to_object(context, require_still=not touching_bodies)
+            if touching_bodies or gap is not None:
+                x[0] = context.get_time()
+                # To the object and a little into it (a hand presses on what it takes); on
+                # a touch with no gap to measure, along the palm's normal.
+                norm = 0.0 if gap is None else float(np.linalg.norm(gap))
+                direction = gap / norm if norm > 1e-4 else self._palm_normal_W
+                x[-3:] = (0.0 if gap is None else gap) + self._press_m * direction
         x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
         x[2] = len(touching_bodies)
         if x[1] > 0 and x[3] < 0:
@@ -84,13 +101,17 @@ class SimulatedReceiverController(LeafSystem):
         if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[: self._n]
             targets = self._grip.target(context.get_time(), x[0])
-            _, x[4:] = settle_on_contact(targets, q_now, digits, x[4:])
+            _, x[4:-3] = settle_on_contact(targets, q_now, digits, x[4:-3])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
-    def _object_within_reach(self, context) -> bool:
+    def _gap_to_object(self, context, require_still: bool = True) -> np.ndarray | None:
+        """From the hand's surface to the object (world, m) where they are closest, when
+        the object is within ``reach_m`` (and, with ``require_still``, held still); else None."""
         if self._proximity is None:
-            return False
+            return None
         palm, hand_P, obj, obj_O = self._proximity
+        if require_still and np.linalg.norm(self._velocities.Eval(context)[obj].translational()) > self._still_m_s:
+            return None  # still being brought in: wait until the robot holds it out
         poses = self._poses.Eval(context)
         X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
         hand_W = hand_P @ X_WP[:3, :3].T + X_WP[:3, 3]
@@ -98,19 +119,28 @@ class SimulatedReceiverController(LeafSystem):
         lo, hi = hand_W.min(axis=0) - self._reach_m, hand_W.max(axis=0) + self._reach_m
         near = obj_W[np.all((obj_W >= lo) & (obj_W <= hi), axis=1)]
         if not len(near):
-            return False
+            return None
         d2 = ((near[:, None, :] - hand_W[None]) ** 2).sum(axis=-1)
-        return bool(d2.min() <= self._reach_m**2)
+        i, j = np.unravel_index(np.argmin(d2), d2.shape)
+        if d2[i, j] > self._reach_m**2:
+            return None
+        return near[i] - hand_W[j]
+
+    def _object_within_reach(self, context) -> bool:
+        return self._gap_to_object(context) is not None
 
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()
         t = context.get_time()
         q = self._grip.target(t, x[0] if x[0] >= 0 else None)
-        q = np.where(np.isnan(x[4:]), q, x[4:])
+        q = np.where(np.isnan(x[4:-3]), q, x[4:-3])
         arm = np.zeros(self._m)
+        if x[0] >= 0:  # meeting the object
+            s = np.clip((t - x[0]) / self._meet_s, 0.0, 1.0)
+            arm = arm + x[-3:] * (s * s * (3.0 - 2.0 * s))
         if x[3] >= 0:
             s = np.clip((t - x[3] - self._take_after_s) / self._take_duration_s, 0.0, 1.0)
-            arm = self._take * (s * s * (3.0 - 2.0 * s))
+            arm = arm + self._take * (s * s * (3.0 - 2.0 * s))
         output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):

@@ -84,6 +84,14 @@ def test_the_receiver_starts_closing_when_the_object_comes_within_reach_of_its_h
     object_O = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])
     controller = SimulatedReceiverController(ReceiverGrip(q, q), [], [], [], proximity=(0, hand_P, 1, object_O), reach_m=0.015)
     context = controller.CreateDefaultContext()
-    for gap, expected in ((0.010, True), (0.030, False)):
+    from pydrake.multibody.math import SpatialVelocity
+
+    for gap, speed, expected in ((0.010, 0.0, True), (0.030, 0.0, False), (0.010, 0.2, False)):
         controller.GetInputPort("body_poses").FixValue(context, [RigidTransform([0.5, 0.0, 0.2]), RigidTransform([0.58, 0.0, 0.2 + gap])])
-        assert controller._object_within_reach(context) == expected, gap
+        controller.GetInputPort("body_spatial_velocities").FixValue(
+            context, [SpatialVelocity(np.zeros(3), np.zeros(3)), SpatialVelocity(np.zeros(3), np.array([0.0, 0.0, -speed]))])
+        # Within reach and held still: the hand moves to meet it by the gap.
+        gap_W = controller._gap_to_object(context)
+        assert (gap_W is not None) == expected, (gap, speed)
+        if expected:
+            assert np.allclose(gap_W, [0.0, 0.0, gap])
