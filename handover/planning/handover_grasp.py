@@ -23,7 +23,7 @@ from handover.planning.pick import carry_torque_margin, grip_force_for_mass_n, g
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
-MIN_CARRY_TORQUE_MARGIN = 2.0  # all along the carry's turn, with the patch radius capped
+MIN_CARRY_TORQUE_MARGIN = 2.0  # in any orientation, with the patch radius capped
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 
@@ -66,30 +66,33 @@ def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: Gr
     # The grasp must also hold the object against gravity's twist while it is lifted.
     holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
                       for g in candidates])
+    # ... and while the carry turns it, whichever way it turns.
+    holds &= np.array([carry_torque_margin(g, com, object_model.mass_kg, force) >= MIN_CARRY_TORQUE_MARGIN for g in candidates])
     # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
     holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
     n_twist = int((pickable & ~holds).sum())
     if n_twist:
-        rejected["would twist or slide out of the grip when lifted (stability)"] = n_twist
+        rejected["would twist, creep or slide out of the grip when lifted or carried (stability)"] = n_twist
     return pickable & holds, rejected
 
 
 @lru_cache(maxsize=64)
-def _pickable_count(object_id: str, mounting: FingerMounting, X_key: tuple) -> int:
+def _grasp_counts(object_id: str, mounting: FingerMounting, X_key: tuple) -> tuple[int, int]:
+    """(grasps that pick the object from the table and hold it, grasps that fit it)."""
     from handover.objects import load_object
 
     obj = load_object(object_id)
     candidates, _ = handover_grasp_candidates(obj, mounting)
     mask, _ = table_pickable(candidates, obj, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
-    return int(mask.sum())
+    return int(mask.sum()), len(candidates)
 
 
 def best_mounting(object_id: str, X_WO_table: np.ndarray) -> FingerMounting:
-    """The 2FG7 finger mounting with the most grasps that pick this object from the table
-    (inward when neither has any). The fingers are turned by hand on the real gripper:
-    this says which way to fit them for the object."""
+    """The 2FG7 finger mounting with the most grasps that pick this object from the table,
+    then the most that fit it (inward when neither has any). The fingers are turned by
+    hand on the real gripper: this says which way to fit them for the object."""
     key = tuple(np.round(np.asarray(X_WO_table, float), 6).ravel())
-    counts = {m: _pickable_count(object_id, m, key) for m in (FingerMounting.INWARD, FingerMounting.OUTWARD)}
+    counts = {m: _grasp_counts(object_id, m, key) for m in (FingerMounting.INWARD, FingerMounting.OUTWARD)}
     return max(counts, key=lambda m: (counts[m], m == FingerMounting.INWARD))
 
 
@@ -165,8 +168,6 @@ def select_handover_grasp(
             margin = gravity_torque_margin(g, placement.X_WO, com, object_model.mass_kg, force)
             if margin < MIN_TORQUE_MARGIN:
                 return False, "would twist out of the grip at the handover pose (stability)", {}
-            if carry_torque_margin(g, X_WO_table, placement.X_WO, com, object_model.mass_kg, force) < MIN_CARRY_TORQUE_MARGIN:
-                return False, "would creep out of the grip while the carry turns it (stability)", {}
             lowest = float((mesh_vertices @ placement.X_WO[:3, :3].T + placement.X_WO[:3, 3])[:, 2].min())
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
@@ -182,10 +183,15 @@ def select_handover_grasp(
     t1 = time.perf_counter()
     size = float(np.max(object_model.extents_m))
     if candidates and not pickable_candidates:
-        result = GraspSelection(
-            False, num_candidates=0, rejected=rejected,
-            reason=f"no feasible grasp: none of the {len(candidates)} grasps that fit can pick the object from the table (reach)",
-        )
+        # Out of reach of the table pick only if geometry ruled out every grasp; else the
+        # ones that could be picked would not hold (stability).
+        geometric = why_not.get("cannot be picked from the table", 0)
+        if geometric >= len(candidates):
+            why = f"none of the {len(candidates)} grasps that fit can pick the object from the table (reach)"
+        else:
+            why = (f"of the {len(candidates)} grasps that fit, {len(candidates) - geometric} can pick the object from the "
+                   "table but would twist, creep or slide out of the grip when lifted or carried (stability)")
+        result = GraspSelection(False, num_candidates=0, rejected=rejected, reason=f"no feasible grasp: {why}")
     else:
         result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1

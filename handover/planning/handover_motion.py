@@ -36,8 +36,8 @@ from handover.planning.trajectory import (
 class HandoverMotionConfig:
     pregrasp_distance_m: float = 0.08
     lift_height_m: float = 0.08
-    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12)  # the final approach, along the gripper's axis
-    prehandover_lift_offs_m: tuple[float, ...] = (0.0, 0.04, 0.08)  # ... and off the palm
+    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach, along the gripper's axis
+    prehandover_lift_offs_m: tuple[float, ...] = (0.0, 0.04, 0.08, 0.12)  # ... and off the palm
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
     carry_acceleration_rad_s2: float = 3.0

@@ -8,7 +8,6 @@ optimisation) builds on the same grasp and IK pieces.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +64,8 @@ def grip_force_for_mass_n(mass_kg: float) -> float:
     return float(np.clip(60.0 + 150.0 * mass_kg, 60.0, 140.0))
 
 
+GRAVITY_M_S2 = 9.81
+
 # Pad (rubber, 1.0) on a typical object (0.6): Drake combines friction as 2ab/(a+b).
 GRIP_FRICTION = 0.75
 
@@ -92,23 +93,18 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
 CARRY_PATCH_RADIUS_CAP_M = 0.003
 
 
-def carry_torque_margin(g: GraspCandidate, X_WO_start: np.ndarray, X_WO_end: np.ndarray, com_O: np.ndarray, mass_kg: float,
-                        grip_force_n: float, samples: int = 7) -> float:
-    """The smallest holding-over-gravity torque margin about the closing axis while the
-    object turns from ``X_WO_start`` (the table) to ``X_WO_end`` (the handover), its
-    orientation interpolated (slerp) between them as the carry turns it; the contact patch
-    counted at most ``CARRY_PATCH_RADIUS_CAP_M``."""
-    from scipy.spatial.transform import Rotation, Slerp
-
-    capped = dataclasses.replace(g, contact_patch_radius_m=min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
-    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([X_WO_start[:3, :3], X_WO_end[:3, :3]])))
-    margins = []
-    for s, R in zip(np.linspace(0.0, 1.0, samples), slerp(np.linspace(0.0, 1.0, samples)).as_matrix()):
-        X = np.eye(4)
-        X[:3, :3] = R
-        X[:3, 3] = (1 - s) * X_WO_start[:3, 3] + s * X_WO_end[:3, 3]
-        margins.append(gravity_torque_margin(capped, X, com_O, mass_kg, grip_force_n))
-    return float(min(margins))
+def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:
+    """Holding torque over the worst gravity torque about the closing axis in any
+    orientation (> 1 holds): the weight's full lever, the centre of mass's distance from
+    the closing axis, against the patch counted at most ``CARRY_PATCH_RADIUS_CAP_M``. The
+    carry turns the object from its table pose to the handover pose by a path the
+    trajectory optimiser chooses, so every orientation is allowed for. (Checking only
+    the orientations between the two poses let grasps through that crept 2-7 cm.)"""
+    axis, r = g.X_OG[:3, 0], np.asarray(com_O, float) - g.X_OG[:3, 3]
+    lever = float(np.linalg.norm(r - axis * (r @ axis)))
+    radius = min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M)
+    capacity = 2.0 * (2.0 / 3.0) * GRIP_FRICTION * grip_force_n * radius
+    return capacity / max(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
 
 
 def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, torque_margin: float) -> float:

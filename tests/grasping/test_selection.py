@@ -48,7 +48,7 @@ def test_hand_clearance_is_measured_to_every_hand_vertex():
     assert not result.feasible and "clears the hand" in result.reason
 
 
-@pytest.mark.parametrize("object_id", ["knife", "hammer", "bowl", "toothbrush"])
+@pytest.mark.parametrize("object_id", ["knife", "hammer", "eyeglasses", "toothbrush"])
 def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id):
     obj = load_object(object_id)
     for side in ("left", "right"):
@@ -81,3 +81,13 @@ def test_a_hand_no_grasp_can_clear_says_clearance():
     real = sample_receiving_hand(0, side="right")
     result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, check_reach=False, selection=config)
     assert not result.selection.feasible and "clears the hand" in result.selection.reason
+
+
+def test_a_bowl_held_by_its_rim_is_refused_for_stability_with_the_reason():
+    # Every rim grasp leaves the bowl's centre of mass ~6 cm off the closing axis: the
+    # carry could turn it out of the pads' grip (the simulation shows such grasps creep).
+    obj = load_object("bowl")
+    imagined = prior_imagined_hand(obj, "left")
+    real = sample_receiving_hand(3, side="left", beta=np.zeros(10))
+    sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
+    assert not sel.feasible and "no feasible grasp" in sel.reason and "(stability)" in sel.reason

@@ -16,15 +16,18 @@ def test_auto_mounting_picks_the_fingers_that_fit_the_object():
     assert best_mounting("knife", X_TABLE) == FingerMounting.INWARD  # a 2 mm blade: narrower than the outward 35 mm
 
 
-def test_the_carry_check_tightens_as_the_object_turns_away_from_the_table_pose():
+def test_the_carry_check_allows_for_any_orientation_and_favours_grasps_near_the_centre_of_mass():
     obj = load_object("hammer")
     candidates, _ = handover_grasp_candidates(obj, FingerMounting.INWARD)
     force = grip_force_for_mass_n(obj.mass_kg)
     com = np.asarray(obj.com_O_m)
-    turned = X_TABLE.copy()
-    turned[:3, :3] = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # rolled 90 deg about x
-    still = [carry_torque_margin(g, X_TABLE, X_TABLE, com, obj.mass_kg, force) for g in candidates]
-    rolling = [carry_torque_margin(g, X_TABLE, turned, com, obj.mass_kg, force) for g in candidates]
-    # Checking the whole turn can only lower a margin, and does for some grasps.
-    assert all(r <= s + 1e-9 for r, s in zip(rolling, still))
-    assert any(r < s - 1e-6 for r, s in zip(rolling, still))
+    margins = np.array([carry_torque_margin(g, com, obj.mass_kg, force) for g in candidates])
+    # At least the margin at the table pose (a particular orientation), with the patch capped.
+    from handover.planning.pick import CARRY_PATCH_RADIUS_CAP_M, gravity_torque_margin
+    import dataclasses
+
+    for g, m in zip(candidates[:50], margins[:50]):
+        capped = dataclasses.replace(g, contact_patch_radius_m=min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
+        assert m <= gravity_torque_margin(capped, X_TABLE, com, obj.mass_kg, force) + 1e-9
+    levers = np.array([np.linalg.norm(np.cross(g.X_OG[:3, 0], com - g.X_OG[:3, 3])) for g in candidates])
+    assert levers[margins >= 2.0].max() < levers[margins < 2.0].max()
