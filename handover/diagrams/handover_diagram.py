@@ -78,7 +78,15 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     planner = builder.AddNamedSystem("motion_planning", MotionPlanningSystem(
         scenario.mounting, q_start, table_size_m=scenario.table.size_m, table_center_xy_m=scenario.table.center_xy_m))
     sequencer = builder.AddNamedSystem("sequencer", SequencerSystem(scenario.mounting, q_start))
-    X_WO = builder.AddNamedSystem("object_pose_on_table", ConstantValueSource(AbstractValue.Make(object_pose_on_table(scenario))))
+    if hardware:
+        X_WO = builder.AddNamedSystem("object_pose_on_table", ConstantValueSource(AbstractValue.Make(object_pose_on_table(scenario))))
+    else:  # where the object has settled (see systems.sim_object_pose)
+        from handover.diagrams.station import sim_plant
+        from handover.systems.sim_object_pose import SimulatedObjectPose
+
+        body = sim_plant(station).GetBodyByName(f"{scenario.object.id}_body")
+        X_WO = builder.AddNamedSystem("object_pose_on_table", SimulatedObjectPose(int(body.index())))
+        builder.Connect(station.GetOutputPort("sim.body_poses"), X_WO.get_input_port())
 
     c = builder.Connect
     for camera in scenario.cameras:

@@ -8,6 +8,7 @@ optimisation) builds on the same grasp and IK pieces.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
