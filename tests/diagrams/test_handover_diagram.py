@@ -25,6 +25,23 @@ def test_the_diagram_wires_every_stage_to_the_station_by_port_name():
     assert diagram.HasInputPort("utterance") and diagram.HasOutputPort("status")
     lo, hi = known_object_box_W(scenario)
     assert lo[2] < 0.0 < hi[2]  # the object's box reaches the table
+    # In simulation the planner is told where the object settled, not its nominal pose.
+    from pydrake.systems.analysis import Simulator
+
+    from handover.diagrams.station import object_pose_on_table, sim_plant
+
+    from handover.types import Utterance
+
+    simulator = Simulator(diagram)
+    diagram.GetInputPort("utterance").FixValue(simulator.get_mutable_context(), Utterance(seq=0, text=None))
+    simulator.AdvanceTo(0.3)
+    context = simulator.get_context()
+    told = diagram.GetSubsystemByName("object_pose_on_table")
+    X_told = told.get_output_port().Eval(told.GetMyContextFromRoot(context))
+    station = diagram.GetSubsystemByName("station")
+    plant = sim_plant(station)
+    X_true = plant.GetBodyByName(f"{scenario.object.id}_body").EvalPoseInWorld(plant.GetMyContextFromRoot(context))
+    assert X_told.IsExactlyEqualTo(X_true)
 
 
 def test_the_same_call_builds_against_the_hardware_ports():
