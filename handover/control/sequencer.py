@@ -33,8 +33,10 @@ class SequencerConfig:
     grip_timeout_s: float = 6.0  # the receiver never took the object: retreat holding it
     grip_baseline_s: float = 0.15  # averaging the carried load once the arm has settled
     settled_speed_rad_s: float = 0.02
-    grip_load_share: float = 0.5  # the receiver carries half the weight ...
-    grip_min_force_n: float = 3.0  # ... and at least this much (the arm creeps by ~1 N)
+    # The receiver carries most of the weight, and at least this much: fingers closing on
+    # an object they do not yet hold push it by a few newtons, which is not a take.
+    grip_load_share: float = 0.8
+    grip_min_force_n: float = 5.0
     grip_hold_s: float = 0.10  # for this long
     pull_force_n: float = 5.0  # or pulls sideways this hard
     release_s: float = 0.4  # the 2FG7 opens ~15 mm in this time
@@ -51,6 +53,7 @@ class SequencerConfig:
     touch_force_n: float = 25.0
     touch_ignore_s: float = 0.20  # the approach's start jerks the flange; the hand is still centimetres away
     touch_hold_s: float = 0.05  # a push, not a jolt: it lasts
+    touch_back_off_s: float = 0.05  # then back along the approach to where it was this long before the push
     touch_baseline_s: float = 0.10  # the load at rest, at the end of the pause before the hand
 
 
@@ -180,8 +183,12 @@ class HandoverSequence:
         m.t_touch_start = tau if m.t_touch_start is None else m.t_touch_start
         if tau - m.t_touch_start < self.cfg.touch_hold_s:
             return False
-        m.retreat_offset_s = span[1] - tau
-        m.touched_early_s = span[1] - tau
+        # Back off to where the push began (the reversed approach is clear of the hand), so
+        # the hand is not left pressed on while it takes the object.
+        back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
+        self.out.q_command = self.m.plan.delivery.value(back_to).ravel()
+        m.retreat_offset_s = span[1] - back_to
+        m.touched_early_s = span[1] - back_to
         return True
 
     # ------------------------------------------------------------------ the machine

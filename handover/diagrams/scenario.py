@@ -119,7 +119,7 @@ class ReceiverConfig:
     side: str = ""  # "left", "right" or "" (sampled)
     grasp_type: str = ""  # "open_palm", "precision", "power" or "" (sampled)
     seed: int = 0
-    joint_stiffness_nm_per_rad: float = 4.0
+    joint_stiffness_nm_per_rad: float = 2.0
     joint_damping_nms_per_rad: float = 0.05
     # The person's arm holds the hand in place like a stiff spring (three PD-controlled
     # translations of the palm), and takes the object: once the hand holds it, the hand

@@ -120,7 +120,9 @@ def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retre
     seq, _ = _run(HandInTheWay(weight_taken_at=3.0))
     assert seq.status.stage == Stage.DONE and seq.status.released
     early = seq.m.touched_early_s
-    assert early is not None and 0.05 < early < 0.15  # stopped ~0.1 s short of the planned end
+    # The push began at 0.85 s and lasted 0.05 s: the arm backs off to 0.80 s of the
+    # delivery, 0.2 s short of its planned end, and holds there.
+    assert early is not None and abs(early - 0.2) < 0.015
     # The retreat picks up the reversed approach where the arm stopped: no jump back to Q1.
     stop_q = _plan().delivery.value(1.0 - early).ravel()
     assert np.allclose(_plan().retreat.value(seq.m.retreat_offset_s).ravel(), stop_q, atol=1e-9)
