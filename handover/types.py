@@ -296,6 +296,11 @@ class Utterance:
         return self.text is None and self.wav_path is None and self.samples is None
 
 
+# Names in the plan's delivery spans that the sequencer acts on: the last approach into
+# the receiver's hand (guarded: it stops where the hand pushes back).
+FINAL_APPROACH_SEGMENT = "approach the hand"
+
+
 @dataclass(frozen=True)
 class MotionPlanResult:
     """The motion planner's answer: the handover motion plan

@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from handover.imagery.imagine import make_imaginer
+from handover.multibody import instance_collision_geometries
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
 from handover.types import Hand, Stage
 
@@ -144,10 +145,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     plant_context = plant.GetMyContextFromRoot(context)
     body = plant.GetBodyByName(f"{rec.object_id}_body")
     inspector = station.GetOutputPort("sim.query_object").Eval(station_context).inspector()
-    robot = {g for name in ("ur5e", "gripper") for b in plant.GetBodyIndices(plant.GetModelInstanceByName(name))
-             for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
-    receiver = {g for b in plant.GetBodyIndices(plant.GetModelInstanceByName("receiver"))
-                for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))}
+    robot = set(instance_collision_geometries(plant, *(plant.GetModelInstanceByName(n) for n in ("ur5e", "gripper"))))
+    receiver = set(instance_collision_geometries(plant, plant.GetModelInstanceByName("receiver")))
     receiver |= {g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith("receiver_forearm")}
     visualizer = station.GetSubsystemByName("meshcat_visualizer") if meshcat is not None and record_html else None
     if visualizer is not None:

@@ -77,3 +77,28 @@ def is_holding(hand_bodies_touching_object: int, palm_touching: bool, digits_tou
     if "thumb" in digits and len(digits) >= 2:
         return True
     return hand_bodies_touching_object >= 3
+
+
+OBJECT_STILL_M_S = 0.02  # slower than this the robot is holding the object out, not bringing it in
+MEET_PRESS_M = 0.008  # the hand meets the object and presses this far on (its collision capsules sit inside the skin)
+
+
+def gap_to_object(hand_points_W: np.ndarray, object_points_W: np.ndarray, reach_m: float) -> np.ndarray | None:
+    """From the hand's surface to the object (world, m) where they are closest, when the
+    object comes within ``reach_m`` of the hand; else None."""
+    lo, hi = hand_points_W.min(axis=0) - reach_m, hand_points_W.max(axis=0) + reach_m
+    near = object_points_W[np.all((object_points_W >= lo) & (object_points_W <= hi), axis=1)]
+    if not len(near):
+        return None
+    d2 = ((near[:, None, :] - hand_points_W[None]) ** 2).sum(axis=-1)
+    i, j = np.unravel_index(np.argmin(d2), d2.shape)
+    return near[i] - hand_points_W[j] if d2[i, j] <= reach_m**2 else None
+
+
+def meet_offset(gap_W: np.ndarray | None, palm_normal_W: np.ndarray, press_m: float = MEET_PRESS_M) -> np.ndarray:
+    """How far the hand moves to meet the object: across the gap and a little on (a hand
+    presses on what it takes); on a touch, with no gap to measure, along the palm's normal."""
+    gap = np.zeros(3) if gap_W is None else np.asarray(gap_W, float)
+    norm = float(np.linalg.norm(gap))
+    direction = gap / norm if norm > 1e-4 else np.asarray(palm_normal_W, float)
+    return gap + press_m * direction

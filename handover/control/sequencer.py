@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from handover.types import HandoverStatus, Stage
+from handover.types import FINAL_APPROACH_SEGMENT, HandoverStatus, Stage
 
 GRAVITY_M_S2 = 9.81
 
@@ -103,9 +103,13 @@ class _Memory:
     failed_after_pick: bool = False
     approach_span: tuple | None = None  # (start, end) of the final approach in the delivery
     approach_samples: list = field(default_factory=list)
-    retreat_offset_s: float = 0.0  # where the retreat starts (later when stopped at first touch)
-    touched_early_s: float | None = None  # how far short of the planned end the touch stopped it
+    retreat_offset_s: float = 0.0  # where the retreat starts: later when the hand stopped the approach
     t_touch_start: float | None = None
+
+    @property
+    def touched_early_s(self) -> float | None:
+        """How far short of its planned end the hand stopped the approach (None: it did not)."""
+        return self.retreat_offset_s if self.retreat_offset_s > 0.0 else None
 
 
 class HandoverSequence:
@@ -165,9 +169,9 @@ class HandoverSequence:
         self.m.request += 1
         return self.m.request
 
-    def _touched_on_approach(self, tau: float, wrench: np.ndarray) -> bool:
-        """On the final approach: has the object met the hand? Then hold here, and let the
-        retreat (that approach reversed) start where the arm stopped."""
+    def _stopped_by_the_hand(self, tau: float, wrench: np.ndarray) -> bool:
+        """On the final approach: has the hand pushed back? Then command the arm back to
+        where the push began and let the retreat (that approach reversed) start there."""
         m, span = self.m, self.m.approach_span
         w = np.asarray(wrench, float)[:3]
         if span is None or not np.all(np.isfinite(w)):
@@ -188,7 +192,6 @@ class HandoverSequence:
         back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
         self.out.q_command = self.m.plan.delivery.value(back_to).ravel()
         m.retreat_offset_s = span[1] - back_to
-        m.touched_early_s = span[1] - back_to
         return True
 
     # ------------------------------------------------------------------ the machine
@@ -248,7 +251,7 @@ class HandoverSequence:
                     self._fail(t, f"no collision-free trajectory ({r.segment}: {r.reason})")
                 else:
                     m.plan = r.plan
-                    m.approach_span = next(((a, b) for name, a, b in r.plan.delivery_spans if name == "approach the hand"), None)
+                    m.approach_span = next(((a, b) for name, a, b in r.plan.delivery_spans if name == FINAL_APPROACH_SEGMENT), None)
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
@@ -270,7 +273,7 @@ class HandoverSequence:
             if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
                 return o
-            if self._touched_on_approach(tau, x.wrench) or tau >= plan.delivery_s:
+            if self._stopped_by_the_hand(tau, x.wrench) or tau >= plan.delivery_s:
                 m.wrench_samples, m.wrench_base = [], None
                 self._enter(Stage.WAITING_FOR_GRIP, t)
         elif s == Stage.WAITING_FOR_GRIP:
@@ -308,9 +311,8 @@ class HandoverSequence:
                 self.status = replace(self.status, released=True)
                 self._enter(Stage.RETREATING, t)
         elif s == Stage.RETREATING:
-            tau = t - m.t_stage
+            tau = t - m.t_stage + m.retreat_offset_s
             plan = m.plan
-            tau += m.retreat_offset_s
             o.q_command = plan.retreat.value(min(tau, plan.retreat_s)).ravel()
             if tau >= plan.retreat_s + self.cfg.settle_s:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)

@@ -56,6 +56,7 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from handover.diagrams.scenario import CameraConfig, Scenario
 from handover.modelgen import gripper_2fg7
+from handover.multibody import instance_collision_geometries
 from handover.modelgen.ur5e import JOINT_NAMES
 from handover.paths import make_parser, models_dir
 from handover.systems.sim_gripper import TwoFG7SimController
@@ -263,7 +264,7 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
             if name == "palm":
                 palm_geometries.append(g)
     object_instance = plant.GetModelInstanceByName("object")
-    object_geometries = [g for b in plant.GetBodyIndices(object_instance) for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
+    object_geometries = instance_collision_geometries(plant, object_instance)
     grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive))
     # Taking the object: up, and towards the person (who stands across the table, +x).
     r = scenario.receiver

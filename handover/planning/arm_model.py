@@ -18,6 +18,7 @@ from pydrake.planning import RobotDiagramBuilder
 from pydrake.solvers import SnoptSolver, Solve
 
 from handover.modelgen import gripper_2fg7
+from handover.multibody import instance_collision_geometries
 from handover.paths import make_parser, models_dir
 from handover.types import FingerMounting
 
@@ -87,8 +88,7 @@ class ArmModel:
         plant.Finalize()
         self._filter_neighbouring_links(plant, builder.scene_graph())
         if held_body is not None:
-            gripper_geometries = [g for b in plant.GetBodyIndices(self.gripper)
-                                  for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))]
+            gripper_geometries = instance_collision_geometries(plant, self.gripper)
             builder.scene_graph().collision_filter_manager().Apply(
                 CollisionFilterDeclaration().ExcludeBetween(
                     GeometrySet(gripper_geometries), GeometrySet(plant.GetCollisionGeometriesForBody(held_body))))
@@ -114,7 +114,7 @@ class ArmModel:
         groups = [
             geometries(("base_link", "shoulder_link", "upper_arm_link"), self.arm),
             geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm)
-            + [g for b in plant.GetBodyIndices(self.gripper) for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))],
+            + instance_collision_geometries(plant, self.gripper),
         ]
         manager = scene_graph.collision_filter_manager()
         for group in groups:

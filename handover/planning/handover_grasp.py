@@ -49,6 +49,9 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     return tuple(candidates), rejected
 
 
+UNPICKABLE = "cannot be picked from the table"  # the gripper would meet the table, or come from below
+
+
 def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: GripperGeometry) -> tuple[np.ndarray, dict]:
     """Which grasps pick the object from the table and hold it there (the same grasp picks
     it and hands it over: no regrasp), and why the others do not."""
@@ -62,7 +65,7 @@ def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: Gr
     pickable = clears_support(X, X_WO_table, gripper, GraspSearchConfig.support_clearance_m) & (up <= 0.3)
     n_unpickable = int((~pickable).sum())
     if n_unpickable:
-        rejected["cannot be picked from the table"] = n_unpickable
+        rejected[UNPICKABLE] = n_unpickable
     # The grasp must also hold the object against gravity's twist while it is lifted.
     holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
                       for g in candidates])
@@ -117,14 +120,22 @@ def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 
+FOREARM_RADIUS_M = 0.035  # a forearm near the wrist (the simulated receiver's capsule)
+
+
+def hand_obstacles(hand_vertices_W: np.ndarray | None, forearm_W) -> dict:
+    """``ArmModel`` keyword arguments for the receiving hand (spheres over its surface) and
+    forearm (a capsule from the wrist back), either of which may be unknown (None)."""
+    return {
+        "sphere_obstacles_W": None if hand_vertices_W is None else hand_obstacle_spheres(hand_vertices_W),
+        "capsule_obstacles_W": () if forearm_W is None else ((forearm_W[0], forearm_W[1], FOREARM_RADIUS_M),),
+    }
+
+
 def reach_check_arm(mounting, real_hand_vertices_W: np.ndarray | None, forearm_W) -> ArmModel:
-    """The UR5e with the receiving hand (spheres over its surface) and forearm (a capsule)
-    as obstacles, for the IK checks at the handover and the pick."""
-    return ArmModel(
-        mounting,
-        sphere_obstacles_W=None if real_hand_vertices_W is None else hand_obstacle_spheres(real_hand_vertices_W),
-        capsule_obstacles_W=() if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),),
-    )
+    """The UR5e with the receiving hand and forearm as obstacles, for the IK checks at the
+    handover and the pick."""
+    return ArmModel(mounting, **hand_obstacles(real_hand_vertices_W, forearm_W))
 
 
 def select_handover_grasp(
@@ -185,7 +196,7 @@ def select_handover_grasp(
     if candidates and not pickable_candidates:
         # Out of reach of the table pick only if geometry ruled out every grasp; else the
         # ones that could be picked would not hold (stability).
-        geometric = why_not.get("cannot be picked from the table", 0)
+        geometric = why_not.get(UNPICKABLE, 0)
         if geometric >= len(candidates):
             why = f"none of the {len(candidates)} grasps that fit can pick the object from the table (reach)"
         else:
@@ -208,21 +219,22 @@ def select_handover_grasp(
     )
 
 
-def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray,
-                               **kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
+def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray, *,
+                               real_hand_vertices_W: np.ndarray | None = None, forearm_W=None, check_reach: bool = True,
+                               **selection_kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
     """The imagined hands best first: the first for which a grasp is feasible is kept (the
     imagery proposes several configurations; the robot uses the first it can carry out).
     Returns that result and hand, or the first hand's result when none has one; the
-    timings add up every hand tried."""
+    timings add up every hand tried. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
-    first, total, tried = None, 0.0, 0
     t0 = time.perf_counter()
-    if kwargs.get("check_reach", True) and kwargs.get("arm") is None:  # one collision model for every hand tried
-        kwargs["arm"] = reach_check_arm(mounting, kwargs.get("real_hand_vertices_W"), kwargs.get("forearm_W"))
-    total += time.perf_counter() - t0
+    arm = reach_check_arm(mounting, real_hand_vertices_W, forearm_W) if check_reach else None  # one for every hand
+    total, first, tried = time.perf_counter() - t0, None, 0
     for imagined in hands:
-        result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table, **kwargs)
+        result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
+                                       real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
+                                       check_reach=check_reach, arm=arm, **selection_kwargs)
         total += result.timings_s.get("total_s", 0.0)
         tried += 1
         first = first or (result, imagined)

@@ -18,7 +18,7 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.planning.arm_model import ArmModel
-from handover.planning.handover_grasp import hand_obstacle_spheres
+from handover.planning.handover_grasp import hand_obstacles
 from handover.planning.trajectory import (
     MotionLimits,
     PlanningError,
@@ -30,6 +30,7 @@ from handover.planning.trajectory import (
     plan_transit,
     reversed_segment,
 )
+from handover.types import FINAL_APPROACH_SEGMENT
 
 
 @dataclass(frozen=True)
@@ -110,10 +111,7 @@ def plan_handover_motion(
     """Raises ``PlanningError`` (segment and reason) when any part cannot be planned."""
     t_all = time.perf_counter()
     lim = config.limits
-    spheres = None if hand_vertices_W is None else hand_obstacle_spheres(hand_vertices_W)
-    capsules = () if forearm_W is None else ((forearm_W[0], forearm_W[1], 0.035),)
-    common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m,
-                  sphere_obstacles_W=spheres, capsule_obstacles_W=capsules)
+    common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m, **hand_obstacles(hand_vertices_W, forearm_W))
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     # The world as the robot meets it: the object on the table; then carrying it.
@@ -186,7 +184,7 @@ def plan_handover_motion(
     segments.append(hold_segment("settle before the hand", r.q, config.settle_before_hand_s))
     # Into the hand: the object enters the receiver's grasp, so only the robot itself is
     # checked against the hand (arm_empty).
-    final = plan_straight(arm_empty, "approach the hand", r.q, X_WG_handover, lim,
+    final = plan_straight(arm_empty, FINAL_APPROACH_SEGMENT, r.q, X_WG_handover, lim,
                           tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
     segments.append(final)
     segments = [limit_speed_near(arm_carry if s.name in ("lift", "carry to the person") else arm_empty, s, hand_center_W, lim)

@@ -71,6 +71,12 @@ GRAVITY_M_S2 = 9.81
 GRIP_FRICTION = 0.75
 
 
+def twist_capacity_nm(grip_force_n: float, patch_radius_m: float) -> float:
+    """The twist two pads resist about the closing axis: two patches of RMS radius r
+    squeezed with F, uniform-pressure disks, resist 2 * (2/3) mu F r."""
+    return 2.0 * (2.0 / 3.0) * GRIP_FRICTION * grip_force_n * patch_radius_m
+
+
 def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:
     """Holding torque over the gravity torque about the closing axis (> 1 holds).
 
@@ -80,10 +86,9 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
     """
     X_WG = X_WO @ g.X_OG
     com_W = X_WO[:3, :3] @ com_O + X_WO[:3, 3]
-    weight = np.array([0.0, 0.0, -9.81 * mass_kg])
+    weight = np.array([0.0, 0.0, -GRAVITY_M_S2 * mass_kg])
     torque = abs(float(np.cross(com_W - X_WG[:3, 3], weight) @ X_WG[:3, 0]))
-    capacity = 2.0 * (2.0 / 3.0) * GRIP_FRICTION * grip_force_n * g.contact_patch_radius_m
-    return capacity / max(torque, 1e-9)
+    return twist_capacity_nm(grip_force_n, g.contact_patch_radius_m) / max(torque, 1e-9)
 
 
 # The simulated pads are stiff (a thin rubber face on aluminium): on a curved or split
@@ -103,8 +108,7 @@ def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, gr
     the orientations between the two poses let grasps through that crept 2-7 cm.)"""
     axis, r = g.X_OG[:3, 0], np.asarray(com_O, float) - g.X_OG[:3, 3]
     lever = float(np.linalg.norm(r - axis * (r @ axis)))
-    radius = min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M)
-    capacity = 2.0 * (2.0 / 3.0) * GRIP_FRICTION * grip_force_n * radius
+    capacity = twist_capacity_nm(grip_force_n, min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
     return capacity / max(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
 
 

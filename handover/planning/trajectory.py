@@ -237,9 +237,8 @@ def reversed_segment(seg: Segment, name: str) -> Segment:
     t = np.asarray(traj.get_segment_times())
     q = np.column_stack([traj.value(ti).ravel() for ti in t])
     v = np.column_stack([traj.EvalDerivative(ti, 1).ravel() for ti in t])
-    T0, T1 = t[0], t[-1]
-    rev = PiecewisePolynomial.CubicHermite((T1 - t[::-1]) + 0.0, q[:, ::-1], -v[:, ::-1])
-    return Segment(name, rev, 0.0, seg.min_clearance_m, seg.max_tcp_speed_near_hand_m_s)
+    rev = PiecewisePolynomial.CubicHermite(t[-1] - t[::-1], q[:, ::-1], -v[:, ::-1])
+    return Segment(name, rev, 0.0, seg.min_clearance_m, seg.max_tcp_speed_near_hand_m_s, notes=dict(seg.notes))
 
 
 def hold_segment(name: str, q: np.ndarray, duration_s: float) -> Segment:
@@ -263,9 +262,9 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     kernel = np.ones(7) / 7.0
     new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
     new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
-    # A C2 spline: continuous accelerations, so the flange feels no jerks (a shape-
-    # preserving cubic through dense samples jolts the tool by 10-15 N, which would
-    # drown the touch the guarded approach listens for).
+    # A C2 spline: continuous accelerations (a shape-preserving cubic through the samples
+    # has steps in them). It did not remove the 15-25 N the flange reads while the final
+    # approach moves; that has another cause, still open.
     v0 = np.zeros(qs.shape[0])
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
     out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))

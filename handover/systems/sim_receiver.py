@@ -16,7 +16,7 @@ from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover.control.receiver import ReceiverGrip, is_holding, settle_on_contact
+from handover.control.receiver import OBJECT_STILL_M_S, ReceiverGrip, gap_to_object, is_holding, meet_offset, settle_on_contact
 
 
 class SimulatedReceiverController(LeafSystem):
@@ -61,8 +61,6 @@ class SimulatedReceiverController(LeafSystem):
         #  frozen targets (n, NaN: free), the arm's move to meet the object (3)]
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
         self._meet_s = meet_s
-        self._still_m_s = 0.02
-        self._press_m = 0.008  # the collision capsules sit inside the skin the distance is measured to
         self._palm_normal_W = np.asarray(palm_normal_W, float)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareVectorOutputPort("desired_state", 2 * (n + arm_joints), self._calc_desired,
@@ -89,11 +87,7 @@ class SimulatedReceiverController(LeafSystem):
             gap = self._gap_to_object(context, require_still=not touching_bodies)
             if touching_bodies or gap is not None:
                 x[0] = context.get_time()
-                # To the object and a little into it (a hand presses on what it takes); on
-                # a touch with no gap to measure, along the palm's normal.
-                norm = 0.0 if gap is None else float(np.linalg.norm(gap))
-                direction = gap / norm if norm > 1e-4 else self._palm_normal_W
-                x[-3:] = (0.0 if gap is None else gap) + self._press_m * direction
+                x[-3:] = meet_offset(gap, self._palm_normal_W)
         x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
         x[2] = len(touching_bodies)
         if x[1] > 0 and x[3] < 0:
@@ -105,29 +99,16 @@ class SimulatedReceiverController(LeafSystem):
         discrete_state.get_mutable_vector().SetFromVector(x)
 
     def _gap_to_object(self, context, require_still: bool = True) -> np.ndarray | None:
-        """From the hand's surface to the object (world, m) where they are closest, when
-        the object is within ``reach_m`` (and, with ``require_still``, held still); else None."""
+        """``gap_to_object`` for the hand and object as they are now (None while the object
+        is still being brought in, with ``require_still``)."""
         if self._proximity is None:
             return None
         palm, hand_P, obj, obj_O = self._proximity
-        if require_still and np.linalg.norm(self._velocities.Eval(context)[obj].translational()) > self._still_m_s:
-            return None  # still being brought in: wait until the robot holds it out
+        if require_still and np.linalg.norm(self._velocities.Eval(context)[obj].translational()) > OBJECT_STILL_M_S:
+            return None
         poses = self._poses.Eval(context)
         X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
-        hand_W = hand_P @ X_WP[:3, :3].T + X_WP[:3, 3]
-        obj_W = obj_O @ X_WO[:3, :3].T + X_WO[:3, 3]
-        lo, hi = hand_W.min(axis=0) - self._reach_m, hand_W.max(axis=0) + self._reach_m
-        near = obj_W[np.all((obj_W >= lo) & (obj_W <= hi), axis=1)]
-        if not len(near):
-            return None
-        d2 = ((near[:, None, :] - hand_W[None]) ** 2).sum(axis=-1)
-        i, j = np.unravel_index(np.argmin(d2), d2.shape)
-        if d2[i, j] > self._reach_m**2:
-            return None
-        return near[i] - hand_W[j]
-
-    def _object_within_reach(self, context) -> bool:
-        return self._gap_to_object(context) is not None
+        return gap_to_object(hand_P @ X_WP[:3, :3].T + X_WP[:3, 3], obj_O @ X_WO[:3, :3].T + X_WO[:3, 3], self._reach_m)
 
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()
