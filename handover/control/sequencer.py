@@ -85,6 +85,11 @@ class SequencerOutputs:
     selection_request: int = 0
     planning_request: int = 0
     q_command: np.ndarray | None = None
+    # The command's joint velocity at ``t_command`` (rad/s): the arm driver extrapolates the
+    # command with it between ticks, so a plan streams as a smooth ramp, not a staircase
+    # whose steps shake the arm, the grip and the flange sensor. None: hold q_command.
+    q_rate: np.ndarray | None = None
+    t_command: float = 0.0
     gripper_width_m: float = 0.0
     grip_force_n: float = 40.0
 
@@ -112,6 +117,13 @@ class _Memory:
         return self.retreat_offset_s if self.retreat_offset_s > 0.0 else None
 
 
+def _rate(trajectory, tau: float) -> np.ndarray | None:
+    """The trajectory's joint velocity at tau; None once it has ended (hold its end)."""
+    if tau >= trajectory.end_time():
+        return None
+    return trajectory.EvalDerivative(max(tau, trajectory.start_time()), 1).ravel()
+
+
 class HandoverSequence:
     """One episode's state machine. ``step`` is called every tick with what the stages
     and the station report; it returns the requests and the commands."""
@@ -134,6 +146,7 @@ class HandoverSequence:
         new.__dict__.update(self.__dict__)
         new.out = copy.copy(self.out)
         new.out.q_command = None if self.out.q_command is None else self.out.q_command.copy()
+        new.out.q_rate = None if self.out.q_rate is None else self.out.q_rate.copy()
         new.m = copy.copy(self.m)
         new.m.wrench_samples = list(self.m.wrench_samples)
         new.m.approach_samples = list(self.m.approach_samples)
@@ -157,6 +170,7 @@ class HandoverSequence:
             return
         if failed == Stage.DELIVERING:
             self.out.q_command = np.asarray(self._q_now, float).copy()  # stop where it is
+            self.out.q_rate = None
         self.status = replace(self.status, failed_stage=failed, reason=reason)
         self._enter(Stage.FAILED, t)
 
@@ -191,6 +205,7 @@ class HandoverSequence:
         # the hand is not left pressed on while it takes the object.
         back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
         self.out.q_command = self.m.plan.delivery.value(back_to).ravel()
+        self.out.q_rate = None
         m.retreat_offset_s = span[1] - back_to
         return True
 
@@ -198,6 +213,7 @@ class HandoverSequence:
     def step(self, x: SequencerInputs) -> SequencerOutputs:
         s, o, m, t = self.status.stage, self.out, self.m, x.t
         self._q_now = x.q
+        o.q_rate, o.t_command = None, t  # held unless a plan is being followed below
         if s == Stage.LISTENING:
             if x.utterance_seq > 0:
                 o.perception_request = self._next_request()
@@ -257,6 +273,7 @@ class HandoverSequence:
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
                 and np.linalg.norm(x.wrench[:3]) > self.cfg.max_flange_force_n:
             o.q_command = np.asarray(x.q, float).copy()  # stop where it is, gripper as it is
+            o.q_rate = None
             self.status = replace(self.status, failed_stage=s,
                                   reason=f"protective stop: {np.linalg.norm(x.wrench[:3]):.0f} N on the flange "
                                          f"(limit {self.cfg.max_flange_force_n:.0f} N)")
@@ -269,6 +286,7 @@ class HandoverSequence:
                 self._fail(t, f"the arm is {error:.2f} rad off its trajectory (a collision or a fault); stopped")
                 return o
             o.q_command = plan.delivery.value(min(tau, plan.delivery_s)).ravel()
+            o.q_rate = _rate(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
             if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
@@ -314,6 +332,7 @@ class HandoverSequence:
             tau = t - m.t_stage + m.retreat_offset_s
             plan = m.plan
             o.q_command = plan.retreat.value(min(tau, plan.retreat_s)).ravel()
+            o.q_rate = _rate(plan.retreat, tau)
             if tau >= plan.retreat_s + self.cfg.settle_s:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
         return o

@@ -58,7 +58,8 @@ class SequencerSystem(LeafSystem):
         out = lambda f: (lambda context, output: output.SetFromVector(f(self._get(context))))
         for name in ("perception", "imagination", "selection", "planning"):
             self.DeclareVectorOutputPort(f"{name}_request", 1, out(lambda s, n=name: [float(getattr(s.out, f"{n}_request"))]), ticket)
-        self.DeclareVectorOutputPort("ur5e.position", 6, out(lambda s: s.out.q_command), ticket)
+        self._period_s = period_s
+        self.DeclareVectorOutputPort("ur5e.position", 6, self._calc_position, {*ticket, self.time_ticket()})
         self.DeclareVectorOutputPort("gripper.position", 1, out(lambda s: [s.out.gripper_width_m]), ticket)
         self.DeclareVectorOutputPort("gripper.force_limit", 1, out(lambda s: [s.out.grip_force_n]), ticket)
         self.DeclareAbstractOutputPort("utterance", lambda: AbstractValue.Make(Utterance()), self._calc_utterance,
@@ -72,6 +73,16 @@ class SequencerSystem(LeafSystem):
 
     def _get(self, context) -> HandoverSequence:
         return context.get_abstract_state(self._seq).get_value()
+
+    def _calc_position(self, context, output):
+        """The arm command, extrapolated along the plan's velocity since the last tick (a
+        first-order hold, as a servo interpolator streams a trajectory)."""
+        o = self._get(context).out
+        if o.q_rate is None:
+            output.SetFromVector(o.q_command)
+            return
+        dt = min(max(context.get_time() - o.t_command, 0.0), self._period_s)
+        output.SetFromVector(o.q_command + o.q_rate * dt)
 
     def _calc_utterance(self, context, output):
         seq = self._get(context)
