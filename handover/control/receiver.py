@@ -1,7 +1,8 @@
 """The simulated receiver's behaviour as plain numpy: hold the hand out in its receiving
-shape, and when the object touches the hand, close the fingers around it the way a person
-takes an object (all flexion joints towards full flexion; the joint torque limits decide
-the grip, so the fingers stop where they meet the object)."""
+shape, open it as the object comes near (making way for it), and when the object touches
+the hand or is held still in it, close the fingers around it the way a person takes an
+object (all flexion joints towards full flexion; the joint torque limits decide the grip,
+and each finger stops where it meets the object)."""
 
 from __future__ import annotations
 
@@ -41,31 +42,59 @@ def digit_of_joint(hand_joint: int) -> str:
 
 def settle_on_contact(
     targets: np.ndarray, q_now: np.ndarray, touching_digits: set[str], frozen: np.ndarray, squeeze_rad: float = 0.12
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """A person's fingers stop where they meet the object and press on: once a digit
-    touches, its flexion targets freeze a little past where the joints are now."""
+    touches, its flexion targets freeze a little past where the joints are now (closing
+    on, fingers torque-limited towards full flexion push a held object out of the palm).
+    Abduction keeps its target: a finger pushed sideways by the contact springs back."""
     frozen = np.array(frozen, float)
     for k, j in enumerate(receiver_joints()):
         if np.isnan(frozen[k]) and digit_of_joint(j.hand_joint) in touching_digits:
-            frozen[k] = q_now[k] + (squeeze_rad if j.dof == 0 else 0.0)
+            frozen[k] = q_now[k] + squeeze_rad if j.dof == 0 else targets[k]
     return np.where(np.isnan(frozen), targets, frozen), frozen
+
+
+def opened_joint_positions(q_receive: np.ndarray, opening: float = 0.6) -> np.ndarray:
+    """The hand opened to let an object in: flexion this share of the way back to the
+    joints' straightest (their lower limit, or 0 where the limit allows hyperextension),
+    abduction kept."""
+    q = np.array(q_receive, float)
+    for k, j in enumerate(receiver_joints()):
+        if j.dof == 0:
+            lo, hi = LIMITS_RAD[j.hand_joint, 0]
+            straight = min(max(0.0, lo), hi)
+            q[k] = q[k] + opening * (straight - q[k])
+    return q
+
+
+def _smoothstep(s: float) -> float:
+    s = min(1.0, max(0.0, s))
+    return s * s * (3.0 - 2.0 * s)  # no jerk at either end
 
 
 @dataclass(frozen=True)
 class ReceiverGrip:
-    """The receiver's joint targets over time: the receiving shape until touched, then a
-    smooth closure over `close_duration_s`."""
+    """The receiver's joint targets over time: the receiving shape; opened over
+    ``open_duration_s`` once the object comes near (a person makes way for what is put
+    into their hand, ``q_open``; None: they do not); then, once touched, a smooth closure
+    from wherever the fingers were heading over ``close_duration_s``."""
 
     q_receive: np.ndarray
     q_closed: np.ndarray
+    q_open: np.ndarray | None = None
     close_duration_s: float = 0.8
+    open_duration_s: float = 0.3
 
-    def target(self, t_s: float, touched_at_s: float | None) -> np.ndarray:
-        if touched_at_s is None or t_s <= touched_at_s:
+    def _before_closing(self, t_s: float, opened_at_s: float | None) -> np.ndarray:
+        if self.q_open is None or opened_at_s is None or t_s <= opened_at_s:
             return self.q_receive
-        s = min(1.0, (t_s - touched_at_s) / self.close_duration_s)
-        s = s * s * (3.0 - 2.0 * s)  # smoothstep: no jerk at either end
-        return self.q_receive + s * (self.q_closed - self.q_receive)
+        return self.q_receive + _smoothstep((t_s - opened_at_s) / self.open_duration_s) * (self.q_open - self.q_receive)
+
+    def target(self, t_s: float, touched_at_s: float | None, opened_at_s: float | None = None) -> np.ndarray:
+        if touched_at_s is None or t_s <= touched_at_s:
+            return self._before_closing(t_s, opened_at_s)
+        start = self._before_closing(touched_at_s, opened_at_s)
+        return start + _smoothstep((t_s - touched_at_s) / self.close_duration_s) * (self.q_closed - start)
 
 
 def is_holding(hand_bodies_touching_object: int, palm_touching: bool, digits_touching: set[str] | None = None) -> bool:

@@ -48,11 +48,11 @@ class SequencerConfig:
     max_flange_force_n: float = 80.0
     # The last approach into the hand is guarded: when the hand pushes back (the flange
     # force departs this far from the carried load at rest) the arm stops there and waits
-    # for the grip. The approach's own motion moves the reading by up to ~17 N in the
-    # simulation, so this sits above that and well below the protective stop.
-    touch_force_n: float = 25.0
-    touch_ignore_s: float = 0.20  # the approach's start jerks the flange; the hand is still centimetres away
-    touch_hold_s: float = 0.05  # a push, not a jolt: it lasts
+    # for the grip. The approach's own motion (smooth, streamed) moves the reading by under
+    # 1 N in the simulation; this sits well above that and far below the protective stop.
+    touch_force_n: float = 10.0
+    touch_ignore_s: float = 0.10  # the approach's start; the hand is still centimetres away
+    touch_hold_s: float = 0.03  # a push, not a jolt: it lasts
     touch_back_off_s: float = 0.05  # then back along the approach to where it was this long before the push
     touch_baseline_s: float = 0.10  # the load at rest, at the end of the pause before the hand
 

@@ -26,8 +26,10 @@ import numpy as np
 from pydrake.geometry import (
     Box,
     Capsule,
+    CollisionFilterDeclaration,
     ClippingRange,
     DepthRange,
+    GeometrySet,
     MakeRenderEngineVtk,
     Meshcat,
     MeshcatVisualizer,
@@ -246,7 +248,7 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
     from pydrake.systems.primitives import ConstantValueSource
 
-    from handover.control.receiver import ReceiverGrip, closed_joint_positions
+    from handover.control.receiver import ReceiverGrip, closed_joint_positions, opened_joint_positions
     from handover.systems.sim_receiver import SimulatedReceiverController
 
     from handover.control.receiver import digit_of_joint
@@ -263,9 +265,14 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
             digit_of[g] = digit
             if name == "palm":
                 palm_geometries.append(g)
+    # The palm and the forearm it sits on are one person: they do not push on each other.
+    forearm = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
+               if scene_graph.model_inspector().GetName(g).endswith("receiver_forearm")]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(palm_geometries), GeometrySet(forearm)))
     object_instance = plant.GetModelInstanceByName("object")
     object_geometries = instance_collision_geometries(plant, object_instance)
-    grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive))
+    grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive), q_open=opened_joint_positions(q_receive))
     # Taking the object: up, and towards the person (who stands across the table, +x).
     r = scenario.receiver
     # What the person sees coming into the hand: the hand's surface (the true pose, in the

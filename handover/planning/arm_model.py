@@ -113,8 +113,9 @@ class ArmModel:
 
         groups = [
             geometries(("base_link", "shoulder_link", "upper_arm_link"), self.arm),
-            geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm)
-            + instance_collision_geometries(plant, self.gripper),
+            geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm),
+            # Wrist 1 can fold onto the gripper (wrist 2 bent far): that pair stays checked.
+            geometries(("wrist_2_link", "wrist_3_link"), self.arm) + instance_collision_geometries(plant, self.gripper),
         ]
         manager = scene_graph.collision_filter_manager()
         for group in groups:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
+from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
 from handover.planning.handover_grasp import hand_obstacles
 from handover.planning.trajectory import (
@@ -37,8 +38,9 @@ from handover.types import FINAL_APPROACH_SEGMENT
 class HandoverMotionConfig:
     pregrasp_distance_m: float = 0.08
     lift_height_m: float = 0.08
-    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach, along the gripper's axis
-    prehandover_lift_offs_m: tuple[float, ...] = (0.0, 0.04, 0.08, 0.12)  # ... and off the palm
+    prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach's length
+    approach_directions: int = 48  # lines into the hand scored (over the palm's hemisphere)
+    approach_tries: int = 6  # of those clear of the fingers, best first, planned until one works
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
     carry_acceleration_rad_s2: float = 3.0
@@ -76,6 +78,19 @@ def _backed_off(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
     X = np.array(X_WG, float)
     X[:3, 3] -= X[:3, 2] * distance_m  # back along the approach axis z_G
     return X
+
+
+def _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config):
+    """The final approach's candidate lines (approach.rank_approaches); without a seen hand
+    the gripper's own axis backwards, the classic back-off."""
+    back = -np.asarray(X_WG_handover, float)[:3, 2]
+    if hand_vertices_W is None or palm_normal_W is None:
+        return [ApproachOption(back, config.prehandover_distances_m[0], float("inf"), 0.0)]
+    points_O = np.asarray(object_model.mesh.vertices, float)
+    points_O = points_O[:: max(1, len(points_O) // 400)]
+    points_W = points_O @ X_WO_handover[:3, :3].T + X_WO_handover[:3, 3]
+    return rank_approaches(points_W, np.asarray(hand_vertices_W, float), palm_normal_W, back,
+                           distances_m=config.prehandover_distances_m, directions=config.approach_directions)
 
 
 def _waypoints(arm: ArmModel, poses, q_seed, raise_m: float = 0.15) -> list[np.ndarray]:
@@ -151,24 +166,33 @@ def plan_handover_motion(
                          check=False, min_distance_m=None)
     segments.append(lift)
     q_lift = lift.trajectory.value(lift.trajectory.end_time()).ravel()
-    # The pre-handover pose: backed off along the gripper's axis, and if need be lifted off
-    # the palm along its normal, until the carried object clears the hand (IK seeded from
-    # the handover solution, so the same arm branch).
-    r = None
-    for lift_off in config.prehandover_lift_offs_m:
-        for distance in config.prehandover_distances_m:
-            X_prehand = _backed_off(X_WG_handover, distance)
-            X_prehand[:3, 3] += lift_off * np.asarray(palm_normal_W if palm_normal_W is not None else np.zeros(3))
-            r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
-            if r.success:
-                break
-        if r.success:
+    # The pre-handover pose: out along the line the object should come into the hand by
+    # (approach.rank_approaches: clear of the fingers, nearest the palm's normal first),
+    # where the robot and the carried object clear everything (IK seeded from the handover
+    # solution, so the same arm branch), and from which the straight final approach works.
+    X_WO_handover = np.asarray(X_WG_handover, float) @ np.linalg.inv(X_OG)
+    options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config)
+    r, final, tried = None, None, []
+    for option in options[: config.approach_tries]:
+        X_prehand = np.array(X_WG_handover, float)
+        X_prehand[:3, 3] += option.direction_W * option.distance_m
+        r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
+        if not r.success:
+            tried.append("no IK at its start")
+            continue
+        try:
+            # Into the hand: the object enters the receiver's grasp, so only the robot
+            # itself is checked against the hand (arm_empty).
+            final = plan_straight(arm_empty, FINAL_APPROACH_SEGMENT, r.q, X_WG_handover, lim,
+                                  tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
             break
-    if r is None or not r.success:
-        raise PlanningError("pre-handover", "no pose backed off along the gripper's axis "
-                            f"({', '.join(f'{d * 100:.0f}' for d in config.prehandover_distances_m)} cm) or lifted off the palm "
-                            f"({', '.join(f'{h * 100:.0f}' for h in config.prehandover_lift_offs_m)} cm) "
-                            "where the carried object clears the hand")
+        except PlanningError as e:
+            tried.append(e.reason)
+            r = None
+    if final is None:
+        why = (f"{len(options)} lines clear of the fingers; the first {len(tried)} failed: " + "; ".join(sorted(set(tried)))
+               if options else "every line into the hand runs the object through the fingers")
+        raise PlanningError("pre-handover", f"no final approach into the hand ({why})")
     t0 = time.perf_counter()
     mid = np.array(X_prehand)
     mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
@@ -182,10 +206,6 @@ def plan_handover_motion(
     # A pause before the hand: the arm settles, so the guarded approach starts from a
     # still load on the flange (the carry's inertia shows there for a moment).
     segments.append(hold_segment("settle before the hand", r.q, config.settle_before_hand_s))
-    # Into the hand: the object enters the receiver's grasp, so only the robot itself is
-    # checked against the hand (arm_empty).
-    final = plan_straight(arm_empty, FINAL_APPROACH_SEGMENT, r.q, X_WG_handover, lim,
-                          tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
     segments.append(final)
     segments = [limit_speed_near(arm_carry if s.name in ("lift", "carry to the person") else arm_empty, s, hand_center_W, lim)
                 if s.name not in ("close", "settle before the hand") else s for s in segments]

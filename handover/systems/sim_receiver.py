@@ -30,12 +30,14 @@ class SimulatedReceiverController(LeafSystem):
 
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
-                 proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0)):
+                 proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
+                 open_reach_m: float = 0.05):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
         ``body_poses`` and ``body_spatial_velocities`` inputs (the plant's) are declared,
-        and the object held still within ``reach_m`` of the hand starts the grip."""
+        and the object held still within ``reach_m`` of the hand starts the grip; coming
+        within ``open_reach_m`` it opens the hand (``grip.q_open``)."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -56,10 +58,11 @@ class SimulatedReceiverController(LeafSystem):
         self._take = np.asarray(take_W, float)
         self._take_after_s, self._take_duration_s = take_after_s, take_duration_s
         self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
-        self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
         # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, held_since_s (-1),
-        #  frozen targets (n, NaN: free), the arm's move to meet the object (3)]
-        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
+        #  opened_at_s (-1), frozen targets (n, NaN: free), the arm's move to meet the object (3)]
+        self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
+        self._open_reach_m = open_reach_m
         self._meet_s = meet_s
         self._palm_normal_W = np.asarray(palm_normal_W, float)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
@@ -83,6 +86,8 @@ class SimulatedReceiverController(LeafSystem):
             touching_bodies.add(self._body_of.get(hand_id, hand_id))
             digits.add(self._digit_of.get(hand_id, ""))
             palm |= hand_id in self._palm
+        if x[4] < 0 and x[0] < 0 and (touching_bodies or self._gap_to_object(context, False, self._open_reach_m) is not None):
+            x[4] = context.get_time()  # the object comes into the hand: make way for it
         if x[0] < 0:
             gap = self._gap_to_object(context, require_still=not touching_bodies)
             if touching_bodies or gap is not None:
@@ -94,13 +99,14 @@ class SimulatedReceiverController(LeafSystem):
             x[3] = context.get_time()  # from now on the person takes the object
         if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[: self._n]
-            targets = self._grip.target(context.get_time(), x[0])
-            _, x[4:-3] = settle_on_contact(targets, q_now, digits, x[4:-3])
+            targets = self._grip.target(context.get_time(), x[0], x[4] if x[4] >= 0 else None)
+            _, x[5:-3] = settle_on_contact(targets, q_now, digits, x[5:-3])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
-    def _gap_to_object(self, context, require_still: bool = True) -> np.ndarray | None:
-        """``gap_to_object`` for the hand and object as they are now (None while the object
-        is still being brought in, with ``require_still``)."""
+    def _gap_to_object(self, context, require_still: bool = True, reach_m: float | None = None) -> np.ndarray | None:
+        """``gap_to_object`` (within ``reach_m``, default the grip's) for the hand and
+        object as they are now (None while the object is still being brought in, with
+        ``require_still``)."""
         if self._proximity is None:
             return None
         palm, hand_P, obj, obj_O = self._proximity
@@ -108,13 +114,14 @@ class SimulatedReceiverController(LeafSystem):
             return None
         poses = self._poses.Eval(context)
         X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
-        return gap_to_object(hand_P @ X_WP[:3, :3].T + X_WP[:3, 3], obj_O @ X_WO[:3, :3].T + X_WO[:3, 3], self._reach_m)
+        return gap_to_object(hand_P @ X_WP[:3, :3].T + X_WP[:3, 3], obj_O @ X_WO[:3, :3].T + X_WO[:3, 3],
+                             self._reach_m if reach_m is None else reach_m)
 
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()
         t = context.get_time()
-        q = self._grip.target(t, x[0] if x[0] >= 0 else None)
-        q = np.where(np.isnan(x[4:-3]), q, x[4:-3])
+        q = self._grip.target(t, x[0] if x[0] >= 0 else None, x[4] if x[4] >= 0 else None)
+        q = np.where(np.isnan(x[5:-3]), q, x[5:-3])
         arm = np.zeros(self._m)
         if x[0] >= 0:  # meeting the object
             s = np.clip((t - x[0]) / self._meet_s, 0.0, 1.0)

@@ -5,7 +5,7 @@
   <link name="palm">
     <inertial><origin xyz="0.04245 0.0095 0"/><mass value="0.1831"/><inertia ixx="0.0001034" ixy="0" ixz="0" iyy="0.0001734" iyz="0" izz="0.0002566"/></inertial>
     <visual><geometry><mesh filename="package://handover_models/hand/meshes/receiver_right_palm.obj"/></geometry><material name="skin"><color rgba="0.86 0.66 0.55 1"/></material></visual>
-    <collision name="palm"><origin xyz="0.04245 0.0095 0"/><geometry><box size="0.103455 0.0782 0.025712"/></geometry></collision>
+    <collision name="palm"><geometry><mesh filename="package://handover_models/hand/meshes/receiver_right_palm_hull.obj"><drake:declare_convex/></mesh></geometry></collision>
   </link>
   <link name="seg_index_mcp_flexed"><inertial><mass value="1e-4"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/></inertial></link>
   <joint name="index_mcp_flex" type="revolute">

@@ -23,3 +23,36 @@ def test_the_hand_crosses_the_gap_and_presses_on():
     assert np.allclose(meet_offset(gap, np.array([1.0, 0.0, 0.0])), [0.0, 0.0, 0.010 + MEET_PRESS_M])
     # On a touch (no gap to measure) it presses along the palm's normal.
     assert np.allclose(meet_offset(None, np.array([0.0, 1.0, 0.0])), [0.0, MEET_PRESS_M, 0.0])
+
+
+def test_the_hand_opens_to_let_the_object_in_then_closes_from_there():
+    from handover.control.receiver import ReceiverGrip, closed_joint_positions, opened_joint_positions
+    from handover.modelgen.receiver_hand import receiver_joints
+
+    flexion = np.array([j.dof == 0 for j in receiver_joints()])
+    q_receive = np.where(flexion, 0.9, 0.1)
+    q_open = opened_joint_positions(q_receive)
+    assert np.all(q_open[flexion] < q_receive[flexion]) and np.allclose(q_open[~flexion], q_receive[~flexion])
+    grip = ReceiverGrip(q_receive, closed_joint_positions(q_receive), q_open, close_duration_s=0.8, open_duration_s=0.3)
+    assert np.allclose(grip.target(1.0, None, None), q_receive)  # nothing near: the receiving shape
+    assert np.allclose(grip.target(1.5, None, 1.0), q_open)  # the object came near at 1.0 s
+    # Touched at 1.5 s: the closure starts from the opened hand, not from the receiving shape.
+    assert np.allclose(grip.target(1.5, 1.5, 1.0), q_open)
+    assert np.allclose(grip.target(2.3, 1.5, 1.0), grip.q_closed)
+
+
+def test_a_touching_finger_stops_where_it_is_and_presses_but_its_abduction_springs_back():
+    from handover.control.receiver import digit_of_joint, settle_on_contact
+    from handover.modelgen.receiver_hand import receiver_joints
+
+    joints = receiver_joints()
+    targets = np.full(len(joints), 1.2)
+    q_now = np.full(len(joints), 0.5)  # abduction pushed aside by the contact too
+    _, frozen = settle_on_contact(targets, q_now, {"index"}, np.full(len(joints), np.nan), squeeze_rad=0.1)
+    for k, j in enumerate(joints):
+        if digit_of_joint(j.hand_joint) != "index":
+            assert np.isnan(frozen[k])
+        elif j.dof == 0:
+            assert np.isclose(frozen[k], 0.6)
+        else:
+            assert np.isclose(frozen[k], 1.2)

@@ -139,3 +139,35 @@ def test_a_jolt_at_the_start_of_the_approach_is_not_taken_for_the_hand():
 
     seq, _ = _run(Jolt(weight_taken_at=3.0))
     assert seq.status.stage == Stage.DONE and seq.m.touched_early_s is None
+
+
+def test_the_arm_command_streams_the_plan_with_its_velocity_and_holds_at_rest():
+    """Between 10 ms ticks the driver extrapolates along ``q_rate``: the plan's own
+    velocity while it is followed, nothing once the arm is to stand still."""
+    seq = HandoverSequence(Q0, 0.039, 0.001, lambda _: 0.6, lambda _: 100.0)
+    script, t, q, rates = Script(weight_taken_at=3.0), 0.0, Q0.copy(), {}
+    while t < 4.0 and not seq.status.finished:
+        out = seq.step(script.inputs(seq, t, q))
+        q = out.q_command.copy()
+        rates.setdefault(seq.status.stage, []).append(None if out.q_rate is None else out.q_rate.copy())
+        assert out.t_command == t
+        t = round(t + 0.01, 6)
+    moving = [r for r in rates[Stage.DELIVERING] if r is not None]
+    assert moving and all(np.allclose(r, Q1 / 1.0) for r in moving)  # the line's slope, rad/s
+    assert all(r is None for r in rates[Stage.WAITING_FOR_GRIP] + rates[Stage.RELEASING])
+
+
+def test_the_sequencer_system_ramps_its_command_between_ticks():
+    from handover.systems.sequencer_system import SequencerSystem
+
+    system = SequencerSystem("inward", Q0)
+    context = system.CreateDefaultContext()
+    seq = context.get_mutable_abstract_state(0).get_mutable_value()
+    seq.out.q_command, seq.out.q_rate, seq.out.t_command = Q0.copy(), np.full(6, 0.5), 1.0
+    port = system.GetOutputPort("ur5e.position")
+    context.SetTime(1.004)
+    assert np.allclose(port.Eval(context), np.full(6, 0.002))  # 4 ms at 0.5 rad/s
+    context.SetTime(1.5)  # a late tick: never extrapolated beyond one period
+    assert np.allclose(port.Eval(context), np.full(6, 0.005))
+    context.get_mutable_abstract_state(0).get_mutable_value().out.q_rate = None
+    assert np.allclose(port.Eval(context), Q0)

@@ -80,3 +80,11 @@ def test_a_goal_inside_an_obstacle_is_refused_with_the_reason(world):
     with pytest.raises(PlanningError) as e:
         plan_transit(arm, "into the table", HOME, q)
     assert "into the table" in str(e.value)
+
+
+def test_wrist_1_folding_onto_the_gripper_is_checked():
+    """Wrist 1 is two joints from the gripper and can fold onto it (a planned carry did,
+    at 440 N in the simulation): that pair is not filtered with the wrist's neighbours."""
+    arm = ArmModel("inward")
+    pairs = arm.closest_pairs(np.array([0.0, -1.57, 1.57, 0.0, 1.0, 0.0]), 80)
+    assert any("wrist_1" in a and "2fg7" in b or "wrist_1" in b and "2fg7" in a for a, b, _ in pairs)

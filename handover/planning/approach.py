@@ -1,0 +1,98 @@
+"""Which way the object goes into the receiving hand.
+
+The final approach is a straight line that ends with the object where the imagined hand
+holds it. Backing off only along the gripper's own axis can bring the object in through
+the receiver's fingers (a cup's handle swept up through a curled index finger and stopped
+the approach 12 cm short of the palm). So candidate lines are scored by the object's
+clearance to the hand along them, and the one that comes in most nearly along the palm's
+normal (a person holds the palm out for the object to be put into), with the shortest
+stretch past the fingers, is tried first.
+
+Plain numpy and scipy: the object's surface points move by pure translation along a
+straight TCP line with a fixed orientation, so the sweep is cheap to check exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class ApproachOption:
+    """Where the final approach starts: ``distance_m`` back along ``direction_W`` (unit,
+    from the handover pose out to the pre-handover pose)."""
+
+    direction_W: np.ndarray
+    distance_m: float
+    contact_run_m: float  # how far out from the handover pose the object is still near the hand
+    preference: float  # higher first: along the palm's normal, then the gripper's axis
+
+
+def hemisphere_directions(axis: np.ndarray, count: int) -> np.ndarray:
+    """``count`` unit vectors spread evenly (a Fibonacci lattice) over the hemisphere
+    around ``axis``, the axis itself first."""
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.arange(count) + 0.5
+    z = 1.0 - k / count  # cos of the polar angle, from 1 down to 0
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * k
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    local = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    return np.vstack([axis, local @ np.vstack([e1, e2, axis])])
+
+
+def sweep_clearance(hand_tree: cKDTree, object_points_W: np.ndarray, direction_W: np.ndarray, offsets_m: np.ndarray) -> np.ndarray:
+    """The object's distance to the hand points (m) with the object moved out by each
+    offset along ``direction_W``."""
+    moved = object_points_W[None, :, :] + offsets_m[:, None, None] * np.asarray(direction_W, float)[None, None, :]
+    dist, _ = hand_tree.query(moved.reshape(-1, 3))
+    return dist.reshape(len(offsets_m), -1).min(axis=1)
+
+
+def rank_approaches(
+    object_points_W: np.ndarray,
+    hand_points_W: np.ndarray,
+    palm_normal_W: np.ndarray,
+    gripper_back_W: np.ndarray,
+    *,
+    distances_m: tuple[float, ...] = (0.08, 0.12, 0.16),
+    max_contact_m: float = 0.05,
+    path_clearance_m: float = 0.008,
+    start_clearance_m: float = 0.02,
+    directions: int = 48,
+    step_m: float = 0.005,
+) -> list[ApproachOption]:
+    """The approach lines, best first, for the object (its surface points at the handover
+    pose, world) against the hand points. Along each line the object's *contact run* is how
+    far out from the handover pose it stays within ``path_clearance_m`` of the hand (the
+    stretch over which it slides past the fingers into the grasp); lines with a run over
+    ``max_contact_m`` are dropped, the rest ranked by the palm's normal, the gripper's own
+    axis backwards (``gripper_back_W``, the classic back-off, always a candidate) and a short
+    run. Each starts at the shortest of ``distances_m`` that is ``start_clearance_m`` clear.
+    Empty when every line runs the object a long way through the hand."""
+    object_points_W = np.asarray(object_points_W, float)
+    tree = cKDTree(np.asarray(hand_points_W, float))
+    palm = np.asarray(palm_normal_W, float) / np.linalg.norm(palm_normal_W)
+    back = np.asarray(gripper_back_W, float) / np.linalg.norm(gripper_back_W)
+    candidates = np.vstack([hemisphere_directions(palm, directions), back])
+    offsets = np.arange(0.0, max(distances_m) + 1e-9, step_m)
+    options = []
+    for u in candidates:
+        clearance = sweep_clearance(tree, object_points_W, u, offsets)
+        for distance in sorted(distances_m):
+            on_path = clearance[offsets <= distance + 1e-9]
+            if on_path[-1] < start_clearance_m:
+                continue
+            close = np.flatnonzero(on_path < path_clearance_m)
+            run = float(offsets[close[-1]]) if len(close) else 0.0
+            if run <= max_contact_m:
+                preference = float(u @ palm + 0.25 * (u @ back) - run / max_contact_m)
+                options.append(ApproachOption(u, float(distance), run, preference))
+            break
+    return sorted(options, key=lambda o: -o.preference)

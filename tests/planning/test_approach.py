@@ -1,0 +1,47 @@
+"""The final approach's line into the hand: along the palm's normal when the fingers leave
+it open, around a finger that stands in the way, and never through an enclosing hand."""
+
+import numpy as np
+
+from handover.planning.approach import hemisphere_directions, rank_approaches
+
+PALM_NORMAL = np.array([0.0, 0.0, 1.0])
+
+
+def _grid(x, y, z):
+    return np.array(np.meshgrid(x, y, z, indexing="ij")).reshape(3, -1).T
+
+
+PALM = _grid(np.linspace(-0.05, 0.05, 21), np.linspace(-0.04, 0.04, 17), [0.0])
+OBJECT = _grid(np.linspace(-0.02, 0.02, 5), np.linspace(-0.02, 0.02, 5), np.linspace(0.003, 0.04, 6))  # resting on it
+
+
+def test_directions_cover_the_hemisphere_around_the_axis_axis_first():
+    u = hemisphere_directions(np.array([0.0, 1.0, 1.0]), 48)
+    axis = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
+    assert np.allclose(u[0], axis) and np.allclose(np.linalg.norm(u, axis=1), 1.0)
+    assert np.all(u @ axis >= -1e-9) and (u @ axis).min() < 0.1  # down to the rim
+
+
+def test_an_open_palm_takes_the_object_straight_down_its_normal():
+    options = rank_approaches(OBJECT, PALM, PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0]))
+    assert options and options[0].direction_W @ PALM_NORMAL > 0.95
+    assert options[0].contact_run_m <= 0.01 and options[0].distance_m == 0.08
+
+
+def test_a_finger_raised_beside_the_object_turns_lines_towards_it_away():
+    finger = _grid([0.032], np.linspace(-0.01, 0.01, 5), np.linspace(0.0, 0.09, 19))  # a post 1.2 cm off its side
+    options = rank_approaches(OBJECT, np.vstack([PALM, finger]), PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0]))
+    assert options and options[0].direction_W @ PALM_NORMAL > 0.95  # still straight in along the palm's normal
+    # A line slanting into the post brushes it on the way: ranked below, or dropped.
+    into_post = [o for o in options if o.direction_W[0] > 0.5 and abs(o.direction_W[1]) < 0.2]
+    assert all(o.contact_run_m > 0.0 and o.preference < options[0].preference for o in into_post)
+
+
+def test_a_closed_hand_around_the_object_has_no_way_in():
+    shell = []
+    for axis in range(3):
+        for side in (-0.045, 0.045):
+            face = _grid(*[np.linspace(-0.045, 0.045, 19) if a != axis else [side] for a in range(3)])
+            shell.append(face + np.array([0.0, 0.0, 0.02]))
+    assert rank_approaches(OBJECT, np.vstack(shell), PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0])) == []
