@@ -7,8 +7,11 @@ object, the whole handover diagram simulated. It fails at the first check it fai
 
 * stability — no fitting grasp, or the object slipped out of the gripper;
 * plan — no collision-free trajectory;
-* reach — the object did not arrive within 10 cm of the receiving point (12 cm out from
-  the palm along its normal);
+* reach — no part of the object arrived within 10 cm of the receiving point (12 cm out
+  from the hand's centre along the palm's normal) by the release. Its nearest surface
+  point, not its centre of mass: an object put into the palm lies 2-5 cm off it, so its
+  centre of mass sits 7-10 cm from that point by construction, and a hammer passed by
+  its handle has its head's mass further still;
 * affordance — for S1 tools, the gripper's contacts lie on the human-usage region;
 * safe — any robot contact with the receiver's hand or forearm;
 * held — the receiver no longer holds the object 1 s after the gripper opened and
@@ -41,6 +44,8 @@ ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
 RECEIVING_POINT_OFFSET_M = 0.12
 REACH_TOLERANCE_M = 0.10
 HOLD_CHECK_S = 1.0
+LIFTED_AFTER_CLOSE_S = 0.5  # the grip has settled and the object is off the table
+MAX_GRIP_CREEP_M = 0.02  # more than this in the gripper between the lift and the hand: the grasp did not hold
 MAX_EPISODE_S = 30.0
 
 
@@ -157,6 +162,9 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     receiving_point = true_hand.frame.center_m + RECEIVING_POINT_OFFSET_M * true_hand.frame.palm_normal
     status = diagram.GetOutputPort("status").Eval(context)
     last_stage = None
+    tcp = plant.GetFrameByName("tcp")
+    planner = diagram.GetSubsystemByName("motion_planning")
+    t_lifted, X_GO_lifted, creep = None, None, None
     while context.get_time() < MAX_EPISODE_S:
         simulator.AdvanceTo(context.get_time() + 0.05)
         status = diagram.GetOutputPort("status").Eval(context)
@@ -165,10 +173,19 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             last_stage = status.stage
         if status.stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING):
             touched_receiver |= _robot_touches_receiver(station, station_context, robot, receiver)
+        # Creep in the grip: the object's pose in the gripper once lifted against its pose
+        # on arrival at the hand (the carry's whole turn and travel).
+        if status.stage == Stage.DELIVERING and t_lifted is None:
+            plan = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context)).plan
+            t_lifted = status.stage_times_s[Stage.DELIVERING.value] + plan.t_close_end_s + LIFTED_AFTER_CLOSE_S
+        if t_lifted is not None and X_GO_lifted is None and context.get_time() >= t_lifted:
+            X_GO_lifted = _object_in_gripper(tcp, body, plant_context)
+        if X_GO_lifted is not None and creep is None and (status.stage != Stage.DELIVERING or status.finished):
+            creep = _creep(X_GO_lifted, _object_in_gripper(tcp, body, plant_context))
         if status.stage == Stage.RELEASING and release_pose is None:
             release_pose = body.EvalPoseInWorld(plant_context)
-            com_W = release_pose.multiply(np.asarray(load_object(rec.object_id).com_O_m))
-            arrival_distance = float(np.linalg.norm(com_W - receiving_point))
+            points_W = release_pose.multiply(np.asarray(load_object(rec.object_id).mesh.vertices, float).T).T
+            arrival_distance = float(np.min(np.linalg.norm(points_W - receiving_point, axis=1)))
         if status.finished:
             break
     if status.stage == Stage.DONE:
@@ -196,7 +213,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     })
     rec.times_s["computation"] = sum(rec.times_s[k] for k in ("intent", "imagination", "selection", "planning"))
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
-    rec.checks = {"arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
+    rec.checks = {"grip_creep_m": None if creep is None else creep[0], "grip_creep_deg": None if creep is None else creep[1],
+                  "arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
                   "receiver_holding_after": holding, "object_height_after_m": float(p_end[2])}
 
     # The first check failed, in the order of the module docstring.
@@ -221,6 +239,12 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         else:
             rec.failure = failed_stage or "failed"
         rec.reason = reason
+    if creep is not None and creep[0] > MAX_GRIP_CREEP_M and rec.failure != "stability":
+        # It arrived, but not as it was gripped: the grasp did not hold (first in the order).
+        rec.failure, rec.reason = "stability", (f"the object crept {creep[0] * 100:.1f} cm ({creep[1]:.0f} deg) in the "
+                                                f"gripper during the carry" + (f"; then: {rec.reason}" if rec.reason else ""))
+    elif status.stage == Stage.FAILED:
+        pass
     elif status.stage != Stage.DONE:
         rec.failure, rec.reason = "timeout", f"the episode did not finish in {MAX_EPISODE_S:.0f} s of simulation (at {status.stage.value})"
     elif arrival_distance is None or arrival_distance > REACH_TOLERANCE_M:
@@ -234,6 +258,18 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.failure, rec.reason = "held", f"the receiver was not holding the object {HOLD_CHECK_S:.0f} s after the release"
     else:
         rec.success = True
+
+
+def _object_in_gripper(tcp_frame, body, plant_context) -> np.ndarray:
+    X_WG = tcp_frame.CalcPoseInWorld(plant_context).GetAsMatrix4()
+    return np.linalg.inv(X_WG) @ body.EvalPoseInWorld(plant_context).GetAsMatrix4()
+
+
+def _creep(X_GO_before: np.ndarray, X_GO_after: np.ndarray) -> tuple[float, float]:
+    """How far (m) and how much (deg) the object moved in the gripper."""
+    dR = X_GO_before[:3, :3].T @ X_GO_after[:3, :3]
+    angle = float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1.0) / 2.0, -1.0, 1.0))))
+    return float(np.linalg.norm(X_GO_after[:3, 3] - X_GO_before[:3, 3])), angle
 
 
 def _grasp_on_usage(diagram, context, object_id: str) -> bool:

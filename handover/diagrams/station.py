@@ -252,6 +252,7 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     from handover.systems.sim_receiver import SimulatedReceiverController
 
     from handover.control.receiver import digit_of_joint
+    from handover.modelgen import receiver_hand
     from handover.hand.skeleton import JOINT_NAMES
 
     hand_geometries, palm_geometries, body_of, digit_of = [], [], {}, {}
@@ -287,11 +288,16 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     obj_points = np.asarray(obj_model.mesh.vertices)
     obj_points = obj_points[:: max(1, len(obj_points) // 400)]
     proximity = (int(plant.GetBodyByName("palm", instance).index()), hand_P, int(obj_body.index()), obj_points)
+    # The instance's positions come in the tree's order (the arm's translations first);
+    # the controller's targets in the actuators' (the fingers, then the arm).
+    starts = sorted(plant.get_joint(j).position_start() for j in plant.GetJointIndices(instance) if plant.get_joint(j).num_positions())
+    finger_positions = [starts.index(plant.GetJointByName(j.name, instance).position_start()) for j in receiver_hand.receiver_joints()]
     controller = builder.AddNamedSystem(
         "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
                                                            arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
-                                                           palm_normal_W=hand.frame.palm_normal)
+                                                           palm_normal_W=hand.frame.palm_normal,
+                                                           finger_position_indices=finger_positions)
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))

@@ -23,7 +23,7 @@ from handover.planning.pick import carry_torque_margin, grip_force_for_mass_n, g
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
-MIN_CARRY_TORQUE_MARGIN = 2.0  # in any orientation, with the patch radius capped
+MIN_CARRY_TORQUE_MARGIN = 1.5  # in any orientation, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 

@@ -93,10 +93,10 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
 
 # The simulated pads are stiff (a thin rubber face on aluminium): on a curved or split
 # surface their contact patches measured 0.3-2 cm^2 in the handover simulation (RMS
-# radius ~3 mm), smaller than the point-cloud band suggests, and a 0.6 kg hammer held
-# 4 cm from its centre of mass crept out of the grip during the carry: the carry check
-# counts at most this radius.
-CARRY_PATCH_RADIUS_CAP_M = 0.003
+# radius 3-8 mm), smaller than the point-cloud band suggests. With the arm's command
+# streamed smoothly, grasps within this cap and margin crept at most 6 mm over the carry
+# (`handover bench`, grip_creep_m); a drill grasp allowed a 2 cm patch crept 2.4 cm.
+CARRY_PATCH_RADIUS_CAP_M = 0.005
 
 
 def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:

@@ -31,13 +31,16 @@ class SimulatedReceiverController(LeafSystem):
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
-                 open_reach_m: float = 0.05):
+                 open_reach_m: float = 0.05, finger_position_indices=None):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
         ``body_poses`` and ``body_spatial_velocities`` inputs (the plant's) are declared,
         and the object held still within ``reach_m`` of the hand starts the grip; coming
-        within ``open_reach_m`` it opens the hand (``grip.q_open``)."""
+        within ``open_reach_m`` it opens the hand (``grip.q_open``).
+        ``finger_position_indices``: where each finger joint (``receiver_joints`` order, as
+        the targets are) sits in ``hand_state``'s positions (the plant orders them by the
+        tree, so the arm's translations come first); default the first n."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -63,6 +66,7 @@ class SimulatedReceiverController(LeafSystem):
         self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
         self._open_reach_m = open_reach_m
+        self._fingers = np.arange(n) if finger_position_indices is None else np.asarray(finger_position_indices, int)
         self._meet_s = meet_s
         self._palm_normal_W = np.asarray(palm_normal_W, float)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
@@ -98,7 +102,7 @@ class SimulatedReceiverController(LeafSystem):
         if x[1] > 0 and x[3] < 0:
             x[3] = context.get_time()  # from now on the person takes the object
         if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
-            q_now = self._hand_state.Eval(context)[: self._n]
+            q_now = self._hand_state.Eval(context)[self._fingers]
             targets = self._grip.target(context.get_time(), x[0], x[4] if x[4] >= 0 else None)
             _, x[5:-3] = settle_on_contact(targets, q_now, digits, x[5:-3])
         discrete_state.get_mutable_vector().SetFromVector(x)
