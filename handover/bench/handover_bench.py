@@ -8,7 +8,7 @@ object, the whole handover diagram simulated. It fails at the first check it fai
 * stability — no fitting grasp, or the object slipped out of the gripper;
 * plan — no collision-free trajectory;
 * reach — no part of the object arrived within 10 cm of the receiving point (12 cm out
-  from the hand's centre along the palm's normal) by the release. Its nearest surface
+  from the palm's centre, the wrist's and knuckles' mean, along its normal) by the release. Its nearest surface
   point, not its centre of mass: an object put into the palm lies 2-5 cm off it, so its
   centre of mass sits 7-10 cm from that point by construction, and a hammer passed by
   its handle has its head's mass further still;
@@ -159,7 +159,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     simulator.Initialize()
     wall0 = time.perf_counter()
     touched_receiver, release_pose, arrival_distance = False, None, None
-    receiving_point = true_hand.frame.center_m + RECEIVING_POINT_OFFSET_M * true_hand.frame.palm_normal
+    receiving_point = receiving_point_W(true_hand)
     status = diagram.GetOutputPort("status").Eval(context)
     last_stage = None
     tcp = plant.GetFrameByName("tcp")
@@ -258,6 +258,17 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.failure, rec.reason = "held", f"the receiver was not holding the object {HOLD_CHECK_S:.0f} s after the release"
     else:
         rec.success = True
+
+
+PALM_KEYPOINTS = (0, 1, 4, 7, 10)  # the wrist and the four finger MCPs: fixed to the palm
+
+
+def receiving_point_W(hand) -> np.ndarray:
+    """``RECEIVING_POINT_OFFSET_M`` out from the palm along its normal: from the palm's own
+    centre (wrist and knuckles), not the hand frame's centre, which moves out along the
+    fingers as they open."""
+    palm_centre = np.asarray(hand.keypoints_W_m, float)[list(PALM_KEYPOINTS)].mean(axis=0)
+    return palm_centre + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
 
 
 def _object_in_gripper(tcp_frame, body, plant_context) -> np.ndarray:

@@ -98,14 +98,13 @@ class ReceiverGrip:
 
 
 def is_holding(hand_bodies_touching_object: int, palm_touching: bool, digits_touching: set[str] | None = None) -> bool:
-    """A hold: the object rests against the palm and a finger, is pinched between the
-    thumb and a finger, or lies between three hand segments."""
+    """A hold needs opposition: the object rests against the palm and a finger closes on
+    it, or it is pinched between the thumb and a finger. Fingertips all on one side of it
+    (three segments in a row under a tray) carry it only until it tips."""
     digits = set(digits_touching or ()) - {"", "palm"}
     if palm_touching and digits:
         return True
-    if "thumb" in digits and len(digits) >= 2:
-        return True
-    return hand_bodies_touching_object >= 3
+    return "thumb" in digits and len(digits) >= 2
 
 
 OBJECT_STILL_M_S = 0.02  # slower than this the robot is holding the object out, not bringing it in

@@ -33,12 +33,14 @@ class SequencerConfig:
     grip_timeout_s: float = 6.0  # the receiver never took the object: retreat holding it
     grip_baseline_s: float = 0.15  # averaging the carried load once the arm has settled
     settled_speed_rad_s: float = 0.02
-    # The receiver carries most of the weight, and at least this much: fingers closing on
-    # an object they do not yet hold push it by a few newtons, which is not a take.
+    # The receiver carries most of the weight, and at least this much (the flange reading
+    # holds within 1 N at rest, with the command streamed smoothly).
     grip_load_share: float = 0.8
-    grip_min_force_n: float = 5.0
+    grip_min_force_n: float = 2.0
     grip_hold_s: float = 0.10  # for this long
-    pull_force_n: float = 5.0  # or pulls sideways this hard
+    # or pulls sideways this hard: fingers closing on the object push it by 5-12 N
+    # sideways before they hold it; a person taking it draws it 1-2 cm against the arm.
+    pull_force_n: float = 15.0
     release_s: float = 0.4  # the 2FG7 opens ~15 mm in this time
     settle_s: float = 0.3  # after the retreat, before "done"
     empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper

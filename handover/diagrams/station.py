@@ -283,6 +283,9 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
 
     R_WP = axis_angle_to_matrix_np(hand.pose.theta_rad[0])
     hand_P = (hand.vertices_W_m[::4] - hand.pose.translation_m) @ R_WP
+    from handover.hand import get_hand_model
+
+    palm_P = hand_P[np.asarray(get_hand_model(hand.side).part_ids)[::4] == 0]
     obj_model = load_object(scenario.object.id)
     obj_body = plant.GetBodyByName(f"{obj_model.id}_body", object_instance)
     obj_points = np.asarray(obj_model.mesh.vertices)
@@ -297,7 +300,7 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
                                                            arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
                                                            palm_normal_W=hand.frame.palm_normal,
-                                                           finger_position_indices=finger_positions)
+                                                           finger_position_indices=finger_positions, palm_points_P=palm_P)
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))

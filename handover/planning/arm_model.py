@@ -113,13 +113,18 @@ class ArmModel:
 
         groups = [
             geometries(("base_link", "shoulder_link", "upper_arm_link"), self.arm),
-            geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm),
-            # Wrist 1 can fold onto the gripper (wrist 2 bent far): that pair stays checked.
-            geometries(("wrist_2_link", "wrist_3_link"), self.arm) + instance_collision_geometries(plant, self.gripper),
+            geometries(("wrist_1_link", "wrist_2_link", "wrist_3_link"), self.arm)
+            + instance_collision_geometries(plant, self.gripper),
         ]
         manager = scene_graph.collision_filter_manager()
         for group in groups:
             manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(group)))
+        # Wrist 1 can still fold onto the gripper (wrist 2 bent far; a planned carry did, at
+        # 440 N in the simulation). Held a centimetre apart by the optimiser's clearance
+        # constraint, the pair would rule out ordinary poses; it is checked on its own,
+        # for contact, after solving (fold_clearance_m).
+        self._fold_pairs = [(a, b) for a in geometries(("wrist_1_link",), self.arm)
+                            for b in instance_collision_geometries(plant, self.gripper)]
 
     # Positions of the full plant are [arm (6), fingers (2)]; fingers stay open here.
     def full_q(self, q_arm: np.ndarray) -> np.ndarray:
@@ -178,6 +183,13 @@ class ArmModel:
         q_arm = result.GetSolution(q)[:6]
         err = float(np.linalg.norm(self.tcp_pose(q_arm)[:3, 3] - X.translation()))
         return IkResult(q_arm, True, err)
+
+    def fold_clearance_m(self, q_arm: np.ndarray) -> float:
+        """The distance (m) between wrist 1 and the gripper at q (filtered from
+        ``min_distance_m``; see ``_filter_neighbouring_links``)."""
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
+        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
+        return min(query.ComputeSignedDistancePairClosestPoints(a, b).distance for a, b in self._fold_pairs)
 
     def closest_pairs(self, q_arm: np.ndarray, count: int = 3) -> list[tuple[str, str, float]]:
         """The ``count`` closest (geometry, geometry, distance) pairs at q: what a failed

@@ -82,6 +82,9 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits) -> float
     if clear < limits.check_clearance_m:
         raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
                                   f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
+    fold = min(arm.fold_clearance_m(q) for q in qs.T)
+    if fold < limits.check_clearance_m:
+        raise PlanningError(name, f"wrist 1 folds onto the gripper ({fold * 1000:.1f} mm apart)")
     return clear
 
 

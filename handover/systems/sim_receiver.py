@@ -1,11 +1,12 @@
 """LeafSystem adapter over handover.control.receiver: the simulated person's hand.
 
 It is part of the simulated world (as the person is), so it senses touch from the
-scene's geometry: the object touching any of its hand's geometries starts the grip, and
-so does the object arriving within ``reach_m`` of the hand's surface (a person sees it
-come into the hand and closes around it; they do not wait to be poked). Then the hand
-also moves to meet it: the arm closes the gap between the hand's surface and the object
-over ``meet_s``, as a person's hand meets an object held out to it.
+scene's geometry. As the object comes within ``open_reach_m`` the hand opens to let it
+in; once the object is held still, touching the hand or within ``reach_m`` of its
+surface, the grip starts (a person closes on what has arrived in the hand: not on an
+object still sliding in past the fingers, and without waiting to be poked). Then the
+hand also moves to meet it: the arm closes the gap between the hand's surface and the
+object over ``meet_s``, as a person's hand meets an object held out to it.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ class SimulatedReceiverController(LeafSystem):
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
-                 open_reach_m: float = 0.05, finger_position_indices=None):
+                 open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.04):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
@@ -40,7 +41,11 @@ class SimulatedReceiverController(LeafSystem):
         within ``open_reach_m`` it opens the hand (``grip.q_open``).
         ``finger_position_indices``: where each finger joint (``receiver_joints`` order, as
         the targets are) sits in ``hand_state``'s positions (the plant orders them by the
-        tree, so the arm's translations come first); default the first n."""
+        tree, so the arm's translations come first); default the first n.
+        ``palm_points_P`` (palm frame): the palm's own surface; with it the hand meets the
+        object palm first when the palm is within ``palm_meet_reach_m`` of it (a power grip
+        closes the fingers against the palm: fingers alone push a handle out once the
+        gripper lets go)."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -66,6 +71,8 @@ class SimulatedReceiverController(LeafSystem):
         self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
         self._open_reach_m = open_reach_m
+        self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
+        self._palm_meet_reach_m = palm_meet_reach_m
         self._fingers = np.arange(n) if finger_position_indices is None else np.asarray(finger_position_indices, int)
         self._meet_s = meet_s
         self._palm_normal_W = np.asarray(palm_normal_W, float)
@@ -93,10 +100,14 @@ class SimulatedReceiverController(LeafSystem):
         if x[4] < 0 and x[0] < 0 and (touching_bodies or self._gap_to_object(context, False, self._open_reach_m) is not None):
             x[4] = context.get_time()  # the object comes into the hand: make way for it
         if x[0] < 0:
-            gap = self._gap_to_object(context, require_still=not touching_bodies)
-            if touching_bodies or gap is not None:
+            # A person closes on what has arrived in the hand, not on an object still
+            # sliding in past the fingers: the object held still, touching or within reach.
+            gap = self._gap_to_object(context, require_still=True)
+            if gap is not None or (touching_bodies and self._object_still(context)):
                 x[0] = context.get_time()
-                x[-3:] = meet_offset(gap, self._palm_normal_W)
+                palm_gap = None if self._palm_P is None else self._gap_to_object(
+                    context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
+                x[-3:] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
         x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
         x[2] = len(touching_bodies)
         if x[1] > 0 and x[3] < 0:
@@ -107,14 +118,22 @@ class SimulatedReceiverController(LeafSystem):
             _, x[5:-3] = settle_on_contact(targets, q_now, digits, x[5:-3])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
-    def _gap_to_object(self, context, require_still: bool = True, reach_m: float | None = None) -> np.ndarray | None:
+    def _object_still(self, context) -> bool:
+        if self._proximity is None:
+            return True
+        obj = self._proximity[2]
+        return bool(np.linalg.norm(self._velocities.Eval(context)[obj].translational()) <= OBJECT_STILL_M_S)
+
+    def _gap_to_object(self, context, require_still: bool = True, reach_m: float | None = None,
+                       hand_points_P: np.ndarray | None = None) -> np.ndarray | None:
         """``gap_to_object`` (within ``reach_m``, default the grip's) for the hand and
         object as they are now (None while the object is still being brought in, with
         ``require_still``)."""
         if self._proximity is None:
             return None
         palm, hand_P, obj, obj_O = self._proximity
-        if require_still and np.linalg.norm(self._velocities.Eval(context)[obj].translational()) > OBJECT_STILL_M_S:
+        hand_P = hand_P if hand_points_P is None else hand_points_P
+        if require_still and not self._object_still(context):
             return None
         poses = self._poses.Eval(context)
         X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()

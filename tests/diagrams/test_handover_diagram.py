@@ -87,3 +87,18 @@ def test_bench_refuses_unknown_objects_and_ablations(capsys):
 def test_run_refuses_an_unknown_object(capsys):
     assert cli_main(["run", "--object", "spoon"]) == 2
     assert "valid" in capsys.readouterr().err
+
+
+def test_a_seeded_subset_of_the_benchmark_hands_the_pincer_to_either_hand():
+    """The benchmark's own seeds for the pincer (``handover bench --objects pincer --hand
+    both --seed 0``): both handovers succeed, every check passed and the receiver still
+    holding the pincer 1 s after the gripper opened and the arm left."""
+    from handover.bench.handover_bench import _episode_args
+    from handover.imagery.imagine import make_imaginer
+
+    imaginer = make_imaginer()
+    records = [run_episode(o, h, s, a, imaginer=imaginer).as_dict()
+               for o, h, s, a in _episode_args(["pincer"], ["left", "right"], 1, 0, ["none"])]
+    assert summarise(records)["success_rate"] == 1.0, [(r["hand"], r["failure"], r["reason"]) for r in records]
+    for r in records:
+        assert r["checks"]["receiver_holding_after"] and r["checks"]["grip_creep_m"] < 0.02

@@ -83,10 +83,10 @@ def test_a_hand_no_grasp_can_clear_says_clearance():
     assert not result.selection.feasible and "clears the hand" in result.selection.reason
 
 
-def test_a_bowl_held_by_its_rim_is_refused_for_stability_with_the_reason():
-    # Every rim grasp leaves the bowl's centre of mass ~6 cm off the closing axis: the
-    # carry could turn it out of the pads' grip (the simulation shows such grasps creep).
-    obj = load_object("bowl")
+def test_a_bottle_held_by_its_neck_is_refused_for_stability_with_the_reason():
+    # The inward fingers (up to 39 mm) fit only the neck and cap, well above the bottle's
+    # centre of mass: the carry could turn it out of the pads' grip.
+    obj = load_object("bottle")
     imagined = prior_imagined_hand(obj, "left")
     real = sample_receiving_hand(3, side="left", beta=np.zeros(10))
     sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection

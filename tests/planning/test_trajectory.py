@@ -82,9 +82,11 @@ def test_a_goal_inside_an_obstacle_is_refused_with_the_reason(world):
     assert "into the table" in str(e.value)
 
 
-def test_wrist_1_folding_onto_the_gripper_is_checked():
+def test_wrist_1_folding_onto_the_gripper_is_measured():
     """Wrist 1 is two joints from the gripper and can fold onto it (a planned carry did,
-    at 440 N in the simulation): that pair is not filtered with the wrist's neighbours."""
+    at 440 N in the simulation): the dense check measures that pair on its own."""
     arm = ArmModel("inward")
-    pairs = arm.closest_pairs(np.array([0.0, -1.57, 1.57, 0.0, 1.0, 0.0]), 80)
-    assert any("wrist_1" in a and "2fg7" in b or "wrist_1" in b and "2fg7" in a for a, b, _ in pairs)
+    folded = np.array([0.0, -1.57, 1.57, 0.0, 1.0, 0.0])
+    assert 0.0 < arm.fold_clearance_m(folded) < 0.1
+    q_home = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
+    assert arm.fold_clearance_m(q_home) > arm.fold_clearance_m(folded)
