@@ -182,7 +182,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             X_GO_lifted = _object_in_gripper(tcp, body, plant_context)
         if X_GO_lifted is not None and creep is None and (status.stage != Stage.DELIVERING or status.finished):
             creep = _creep(X_GO_lifted, _object_in_gripper(tcp, body, plant_context))
-        if status.stage == Stage.RELEASING and release_pose is None:
+        if (status.stage == Stage.RELEASING or status.released) and release_pose is None:
             release_pose = body.EvalPoseInWorld(plant_context)
             points_W = release_pose.multiply(np.asarray(load_object(rec.object_id).mesh.vertices, float).T).T
             arrival_distance = float(np.min(np.linalg.norm(points_W - receiving_point, axis=1)))

@@ -41,7 +41,12 @@ class SequencerConfig:
     # or pulls sideways this hard: fingers closing on the object push it by 5-12 N
     # sideways before they hold it; a person taking it draws it 1-2 cm against the arm.
     pull_force_n: float = 15.0
-    release_s: float = 0.4  # the 2FG7 opens ~15 mm in this time
+    # Opening before the retreat: the fingers clear the object by this much a side, or the
+    # gripper is fully open, or this long has passed (the retreat drags pads that still
+    # brush the object out of the receiver's hand).
+    release_clearance_m: float = 0.01
+    release_min_s: float = 0.4
+    release_timeout_s: float = 1.5
     settle_s: float = 0.3  # after the retreat, before "done"
     empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
     max_tracking_error_rad: float = 0.25  # beyond this the arm has hit something: stop
@@ -102,6 +107,7 @@ class _Memory:
     perception_tries: int = 0
     t_stage: float = 0.0
     t_grip_start: float | None = None
+    width_at_release: float | None = None
     t_settled: float | None = None
     wrench_samples: list = field(default_factory=list)
     wrench_base: np.ndarray | None = None
@@ -327,7 +333,11 @@ class HandoverSequence:
                     self._fail(t, f"the receiver did not take the object within {self.cfg.grip_timeout_s:.0f} s")
         elif s == Stage.RELEASING:
             o.gripper_width_m = self.open_width_m
-            if t - m.t_stage >= self.cfg.release_s:
+            if m.width_at_release is None:
+                m.width_at_release = x.gripper_width_m
+            clear = min(self.open_width_m - 1e-4, m.width_at_release + 2.0 * self.cfg.release_clearance_m)
+            waited = t - m.t_stage
+            if (x.gripper_width_m >= clear and waited >= self.cfg.release_min_s) or waited >= self.cfg.release_timeout_s:
                 self.status = replace(self.status, released=True)
                 self._enter(Stage.RETREATING, t)
         elif s == Stage.RETREATING:

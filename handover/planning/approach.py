@@ -47,11 +47,13 @@ def hemisphere_directions(axis: np.ndarray, count: int) -> np.ndarray:
     return np.vstack([axis, local @ np.vstack([e1, e2, axis])])
 
 
-def sweep_clearance(hand_tree: cKDTree, object_points_W: np.ndarray, direction_W: np.ndarray, offsets_m: np.ndarray) -> np.ndarray:
+def sweep_clearance(hand_tree: cKDTree, object_points_W: np.ndarray, direction_W: np.ndarray, offsets_m: np.ndarray,
+                    up_to_m: float = np.inf) -> np.ndarray:
     """The object's distance to the hand points (m) with the object moved out by each
-    offset along ``direction_W``."""
+    offset along ``direction_W``; distances beyond ``up_to_m`` come back as inf (the
+    search stops there, which is what makes it cheap)."""
     moved = object_points_W[None, :, :] + offsets_m[:, None, None] * np.asarray(direction_W, float)[None, None, :]
-    dist, _ = hand_tree.query(moved.reshape(-1, 3))
+    dist, _ = hand_tree.query(moved.reshape(-1, 3), distance_upper_bound=up_to_m)
     return dist.reshape(len(offsets_m), -1).min(axis=1)
 
 
@@ -84,7 +86,7 @@ def rank_approaches(
     offsets = np.arange(0.0, max(distances_m) + 1e-9, step_m)
     options = []
     for u in candidates:
-        clearance = sweep_clearance(tree, object_points_W, u, offsets)
+        clearance = sweep_clearance(tree, object_points_W, u, offsets, up_to_m=max(start_clearance_m, path_clearance_m) + 1e-3)
         for distance in sorted(distances_m):
             on_path = clearance[offsets <= distance + 1e-9]
             if on_path[-1] < start_clearance_m:

@@ -170,6 +170,7 @@ def plan_handover_motion(
     # (approach.rank_approaches: clear of the fingers, nearest the palm's normal first),
     # where the robot and the carried object clear everything (IK seeded from the handover
     # solution, so the same arm branch), and from which the straight final approach works.
+    t0 = time.perf_counter()
     X_WO_handover = np.asarray(X_WG_handover, float) @ np.linalg.inv(X_OG)
     options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config)
     r, final, tried = None, None, []
@@ -193,6 +194,7 @@ def plan_handover_motion(
         why = (f"{len(options)} lines clear of the fingers; the first {len(tried)} failed: " + "; ".join(sorted(set(tried)))
                if options else "every line into the hand runs the object through the fingers")
         raise PlanningError("pre-handover", f"no final approach into the hand ({why})")
+    timings["approach"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     mid = np.array(X_prehand)
     mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])

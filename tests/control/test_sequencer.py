@@ -171,3 +171,4 @@ def test_the_sequencer_system_ramps_its_command_between_ticks():
     assert np.allclose(port.Eval(context), np.full(6, 0.005))
     context.get_mutable_abstract_state(0).get_mutable_value().out.q_rate = None
     assert np.allclose(port.Eval(context), Q0)
+
