@@ -97,7 +97,7 @@ class ReceiverGrip:
         return start + _smoothstep((t_s - touched_at_s) / self.close_duration_s) * (self.q_closed - start)
 
 
-def is_holding(hand_bodies_touching_object: int, palm_touching: bool, digits_touching: set[str] | None = None) -> bool:
+def is_holding(palm_touching: bool, digits_touching: set[str] | None = None) -> bool:
     """A hold needs opposition: the object rests against the palm and a finger closes on
     it, or it is pinched between the thumb and a finger. Fingertips all on one side of it
     (three segments in a row under a tray) carry it only until it tips."""

@@ -108,7 +108,7 @@ class SimulatedReceiverController(LeafSystem):
                 palm_gap = None if self._palm_P is None else self._gap_to_object(
                     context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
                 x[-3:] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
-        x[1] = 1.0 if is_holding(len(touching_bodies), palm, digits) else 0.0
+        x[1] = 1.0 if is_holding(palm, digits) else 0.0
         x[2] = len(touching_bodies)
         if x[1] > 0 and x[3] < 0:
             x[3] = context.get_time()  # from now on the person takes the object

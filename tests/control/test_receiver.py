@@ -56,3 +56,12 @@ def test_a_touching_finger_stops_where_it_is_and_presses_but_its_abduction_sprin
             assert np.isclose(frozen[k], 0.6)
         else:
             assert np.isclose(frozen[k], 1.2)
+
+
+def test_a_hold_needs_opposition_not_fingertips_in_a_row():
+    from handover.control.receiver import is_holding
+
+    assert is_holding(True, {"index"})  # against the palm
+    assert is_holding(False, {"thumb", "middle"})  # a pinch
+    assert not is_holding(False, {"index", "middle", "ring"})  # all on one side: it tips off
+    assert not is_holding(True, set())
