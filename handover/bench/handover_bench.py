@@ -218,33 +218,14 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
                   "receiver_holding_after": holding, "object_height_after_m": float(p_end[2])}
 
     # The first check failed, in the order of the module docstring.
-    failed_stage = status.failed_stage.value if status.failed_stage else ""
-    if status.stage == Stage.FAILED:
-        reason = status.reason
-        if failed_stage == Stage.SELECTING.value and ("width" in reason or "fits" in reason or "stability" in reason or "twist" in reason):
-            rec.failure = "stability"
-        elif failed_stage == Stage.DELIVERING.value and "slipped" in reason:
-            rec.failure = "stability"
-        elif "protective stop" in reason:
-            rec.failure = "safe"  # the robot pressed on something (the person, in a handover)
-        elif failed_stage == Stage.DELIVERING.value:
-            rec.failure = "safe" if touched_receiver else "plan"  # the arm ran into something
-        elif failed_stage == Stage.PLANNING.value:
-            rec.failure = "plan"
-        elif failed_stage == Stage.SELECTING.value:
-            # No grasp keeps 2 cm from the hand: it would touch the person.
-            rec.failure = "reach" if "reach" in reason else "safe" if "clears the hand" in reason else "selection"
-        elif failed_stage == Stage.WAITING_FOR_GRIP.value:
-            rec.failure = "held"  # the receiver never took the object
-        else:
-            rec.failure = failed_stage or "failed"
-        rec.reason = reason
-    if creep is not None and creep[0] > MAX_GRIP_CREEP_M and rec.failure != "stability":
+    failed = status.stage == Stage.FAILED
+    stage_failure = _failure_class(status, touched_receiver) if failed else ""
+    if creep is not None and creep[0] > MAX_GRIP_CREEP_M and stage_failure != "stability":
         # It arrived, but not as it was gripped: the grasp did not hold (first in the order).
-        rec.failure, rec.reason = "stability", (f"the object crept {creep[0] * 100:.1f} cm ({creep[1]:.0f} deg) in the "
-                                                f"gripper during the carry" + (f"; then: {rec.reason}" if rec.reason else ""))
-    elif status.stage == Stage.FAILED:
-        pass
+        then = f"; then: {status.reason}" if failed and status.reason else ""
+        rec.failure, rec.reason = "stability", f"the object crept {creep[0] * 100:.1f} cm ({creep[1]:.0f} deg) in the gripper during the carry{then}"
+    elif failed:
+        rec.failure, rec.reason = stage_failure, status.reason
     elif status.stage != Stage.DONE:
         rec.failure, rec.reason = "timeout", f"the episode did not finish in {MAX_EPISODE_S:.0f} s of simulation (at {status.stage.value})"
     elif arrival_distance is None or arrival_distance > REACH_TOLERANCE_M:
@@ -260,15 +241,34 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.success = True
 
 
-PALM_KEYPOINTS = (0, 1, 4, 7, 10)  # the wrist and the four finger MCPs: fixed to the palm
-
-
 def receiving_point_W(hand) -> np.ndarray:
-    """``RECEIVING_POINT_OFFSET_M`` out from the palm along its normal: from the palm's own
-    centre (wrist and knuckles), not the hand frame's centre, which moves out along the
-    fingers as they open."""
-    palm_centre = np.asarray(hand.keypoints_W_m, float)[list(PALM_KEYPOINTS)].mean(axis=0)
-    return palm_centre + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
+    """``RECEIVING_POINT_OFFSET_M`` out from the palm along its normal, from the palm's own
+    centre (``hand.palm_centre_from_keypoints``)."""
+    from handover.hand import palm_centre_from_keypoints
+
+    return palm_centre_from_keypoints(hand.keypoints_W_m) + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
+
+
+def _failure_class(status, touched_receiver: bool) -> str:
+    """The check a failed episode failed first, from the stage it failed at and why."""
+    failed_stage = status.failed_stage.value if status.failed_stage else ""
+    reason = status.reason
+    if failed_stage == Stage.SELECTING.value and ("width" in reason or "fits" in reason or "stability" in reason or "twist" in reason):
+        return "stability"
+    if failed_stage == Stage.DELIVERING.value and "slipped" in reason:
+        return "stability"
+    if "protective stop" in reason:
+        return "safe"  # the robot pressed on something (the person, in a handover)
+    if failed_stage == Stage.DELIVERING.value:
+        return "safe" if touched_receiver else "plan"  # the arm ran into something
+    if failed_stage == Stage.PLANNING.value:
+        return "plan"
+    if failed_stage == Stage.SELECTING.value:
+        # No grasp keeps 2 cm from the hand: it would touch the person.
+        return "reach" if "reach" in reason else "safe" if "clears the hand" in reason else "selection"
+    if failed_stage == Stage.WAITING_FOR_GRIP.value:
+        return "held"  # the receiver never took the object
+    return failed_stage or "failed"
 
 
 def _object_in_gripper(tcp_frame, body, plant_context) -> np.ndarray:

@@ -23,15 +23,19 @@ def receiver_joint_positions(theta_rad: np.ndarray, side: Hand | str) -> np.ndar
     return np.array([angles[j.hand_joint, j.dof] for j in receiver_joints()])
 
 
-def closed_joint_positions(q_receive: np.ndarray, closure: float = 0.85) -> np.ndarray:
-    """Where the fingers head when they grip: flexion most of the way to its limit,
-    abduction kept as it was (the fingers close in the plane they are in)."""
+def _flexion_towards(q_receive: np.ndarray, share: float, goal) -> np.ndarray:
+    """Each flexion joint ``share`` of the way to ``goal(lower, upper)`` of its limits;
+    abduction kept as it was (the fingers move in the plane they are in)."""
     q = np.array(q_receive, float)
     for k, j in enumerate(receiver_joints()):
         if j.dof == 0:
-            lo, hi = LIMITS_RAD[j.hand_joint, 0]
-            q[k] = q[k] + closure * (hi - q[k])
+            q[k] = q[k] + share * (goal(*LIMITS_RAD[j.hand_joint, 0]) - q[k])
     return q
+
+
+def closed_joint_positions(q_receive: np.ndarray, closure: float = 0.85) -> np.ndarray:
+    """Where the fingers head when they grip: flexion most of the way to its limit."""
+    return _flexion_towards(q_receive, closure, lambda lo, hi: hi)
 
 
 def digit_of_joint(hand_joint: int) -> str:
@@ -56,20 +60,14 @@ def settle_on_contact(
 
 def opened_joint_positions(q_receive: np.ndarray, opening: float = 0.6) -> np.ndarray:
     """The hand opened to let an object in: flexion this share of the way back to the
-    joints' straightest (their lower limit, or 0 where the limit allows hyperextension),
-    abduction kept."""
-    q = np.array(q_receive, float)
-    for k, j in enumerate(receiver_joints()):
-        if j.dof == 0:
-            lo, hi = LIMITS_RAD[j.hand_joint, 0]
-            straight = min(max(0.0, lo), hi)
-            q[k] = q[k] + opening * (straight - q[k])
-    return q
+    joints' straightest (their lower limit, or 0 where the limit allows hyperextension)."""
+    return _flexion_towards(q_receive, opening, lambda lo, hi: min(max(0.0, lo), hi))
 
 
-def _smoothstep(s: float) -> float:
-    s = min(1.0, max(0.0, s))
-    return s * s * (3.0 - 2.0 * s)  # no jerk at either end
+def smoothstep(s):
+    """0 to 1 over s in [0, 1] with zero slope at both ends (no jump in speed)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 @dataclass(frozen=True)
@@ -88,13 +86,33 @@ class ReceiverGrip:
     def _before_closing(self, t_s: float, opened_at_s: float | None) -> np.ndarray:
         if self.q_open is None or opened_at_s is None or t_s <= opened_at_s:
             return self.q_receive
-        return self.q_receive + _smoothstep((t_s - opened_at_s) / self.open_duration_s) * (self.q_open - self.q_receive)
+        return self.q_receive + smoothstep((t_s - opened_at_s) / self.open_duration_s) * (self.q_open - self.q_receive)
 
     def target(self, t_s: float, touched_at_s: float | None, opened_at_s: float | None = None) -> np.ndarray:
         if touched_at_s is None or t_s <= touched_at_s:
             return self._before_closing(t_s, opened_at_s)
         start = self._before_closing(touched_at_s, opened_at_s)
-        return start + _smoothstep((t_s - touched_at_s) / self.close_duration_s) * (self.q_closed - start)
+        return start + smoothstep((t_s - touched_at_s) / self.close_duration_s) * (self.q_closed - start)
+
+
+def finger_targets(grip: ReceiverGrip, t_s: float, touched_at_s: float | None, opened_at_s: float | None,
+                   frozen: np.ndarray) -> np.ndarray:
+    """The fingers' targets now: the grip's, except where a touching finger has frozen
+    (``frozen``, NaN where free; see ``settle_on_contact``)."""
+    return np.where(np.isnan(frozen), grip.target(t_s, touched_at_s, opened_at_s), frozen)
+
+
+def arm_offset(t_s: float, touched_at_s: float | None, meet_W: np.ndarray, meet_s: float,
+               held_since_s: float | None, take_W: np.ndarray, take_after_s: float, take_duration_s: float) -> np.ndarray:
+    """Where the person's arm has moved the hand (world, m): to meet the object over
+    ``meet_s`` from the touch, then, ``take_after_s`` into the hold, by ``take_W`` over
+    ``take_duration_s`` (taking it)."""
+    offset = np.zeros(3)
+    if touched_at_s is not None:
+        offset = offset + np.asarray(meet_W, float) * smoothstep((t_s - touched_at_s) / meet_s)
+    if held_since_s is not None:
+        offset = offset + np.asarray(take_W, float) * smoothstep((t_s - held_since_s - take_after_s) / take_duration_s)
+    return offset
 
 
 def is_holding(palm_touching: bool, digits_touching: set[str] | None = None) -> bool:

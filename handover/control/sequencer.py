@@ -22,9 +22,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from handover.planning.pick import GRAVITY_M_S2
 from handover.types import FINAL_APPROACH_SEGMENT, HandoverStatus, Stage
 
-GRAVITY_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,23 @@ class SequencerOutputs:
     t_command: float = 0.0
     gripper_width_m: float = 0.0
     grip_force_n: float = 40.0
+
+    def hold(self, q) -> None:
+        """Stand still at q."""
+        self.q_command, self.q_rate = np.asarray(q, float).copy(), None
+
+    def follow(self, trajectory, tau: float) -> None:
+        """Follow a joint trajectory, now at tau: its position and, until it ends, its velocity."""
+        self.q_command = trajectory.value(min(tau, trajectory.end_time())).ravel()
+        self.q_rate = _rate(trajectory, tau)
+
+    def command_at(self, t_s: float, max_hold_s: float) -> np.ndarray:
+        """The arm command at t_s: q_command carried along q_rate since t_command (a
+        first-order hold, as a servo interpolator streams a trajectory), for at most
+        ``max_hold_s`` (a late tick does not run the arm on)."""
+        if self.q_rate is None:
+            return self.q_command
+        return self.q_command + self.q_rate * min(max(t_s - self.t_command, 0.0), max_hold_s)
 
 
 @dataclass
@@ -177,8 +194,7 @@ class HandoverSequence:
             self._enter(Stage.RETREATING, t)
             return
         if failed == Stage.DELIVERING:
-            self.out.q_command = np.asarray(self._q_now, float).copy()  # stop where it is
-            self.out.q_rate = None
+            self.out.hold(self._q_now)  # stop where it is
         self.status = replace(self.status, failed_stage=failed, reason=reason)
         self._enter(Stage.FAILED, t)
 
@@ -212,8 +228,7 @@ class HandoverSequence:
         # Back off to where the push began (the reversed approach is clear of the hand), so
         # the hand is not left pressed on while it takes the object.
         back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
-        self.out.q_command = self.m.plan.delivery.value(back_to).ravel()
-        self.out.q_rate = None
+        self.out.hold(self.m.plan.delivery.value(back_to).ravel())
         m.retreat_offset_s = span[1] - back_to
         return True
 
@@ -280,8 +295,7 @@ class HandoverSequence:
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
                 and np.linalg.norm(x.wrench[:3]) > self.cfg.max_flange_force_n:
-            o.q_command = np.asarray(x.q, float).copy()  # stop where it is, gripper as it is
-            o.q_rate = None
+            o.hold(x.q)  # stop where it is, gripper as it is
             self.status = replace(self.status, failed_stage=s,
                                   reason=f"protective stop: {np.linalg.norm(x.wrench[:3]):.0f} N on the flange "
                                          f"(limit {self.cfg.max_flange_force_n:.0f} N)")
@@ -293,8 +307,7 @@ class HandoverSequence:
             if error > self.cfg.max_tracking_error_rad:
                 self._fail(t, f"the arm is {error:.2f} rad off its trajectory (a collision or a fault); stopped")
                 return o
-            o.q_command = plan.delivery.value(min(tau, plan.delivery_s)).ravel()
-            o.q_rate = _rate(plan.delivery, tau)
+            o.follow(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
             if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
@@ -343,8 +356,7 @@ class HandoverSequence:
         elif s == Stage.RETREATING:
             tau = t - m.t_stage + m.retreat_offset_s
             plan = m.plan
-            o.q_command = plan.retreat.value(min(tau, plan.retreat_s)).ravel()
-            o.q_rate = _rate(plan.retreat, tau)
+            o.follow(plan.retreat, tau)
             if tau >= plan.retreat_s + self.cfg.settle_s:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
         return o

@@ -61,6 +61,7 @@ from handover.modelgen import gripper_2fg7
 from handover.multibody import instance_collision_geometries
 from handover.modelgen.ur5e import JOINT_NAMES
 from handover.paths import make_parser, models_dir
+from handover.planning.handover_grasp import FOREARM_RADIUS_M
 from handover.systems.sim_gripper import TwoFG7SimController
 
 ARM = "ur5e"
@@ -219,9 +220,10 @@ def _apply_receiver(plant: MultibodyPlant, scenario: Scenario):
     axis = (elbow - wrist) / np.linalg.norm(elbow - wrist)
     length = float(np.linalg.norm(elbow - wrist)) - 0.04  # starts 4 cm behind the wrist joint
     X_W_forearm = RigidTransform(RotationMatrix.MakeFromOneVector(axis, 2), wrist + axis * (0.04 + length / 2))
-    plant.RegisterCollisionGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", ProximityProperties())
-    plant.RegisterVisualGeometry(plant.world_body(), X_W_forearm, Capsule(0.035, length), "receiver_forearm", np.array([0.25, 0.35, 0.55, 1.0]))
-    return instance, hand, q_receive
+    forearm = Capsule(FOREARM_RADIUS_M, length)
+    forearm_id = plant.RegisterCollisionGeometry(plant.world_body(), X_W_forearm, forearm, "receiver_forearm", ProximityProperties())
+    plant.RegisterVisualGeometry(plant.world_body(), X_W_forearm, forearm, "receiver_forearm", np.array([0.25, 0.35, 0.55, 1.0]))
+    return instance, hand, q_receive, forearm_id
 
 
 RECEIVER_ARM_JOINTS = ("receiver_arm_x", "receiver_arm_y", "receiver_arm_z")
@@ -245,56 +247,47 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
         plant.AddJointActuator(f"{name}_actuator", joint).set_controller_gains(gains)
 
 
-def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive):
+def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive, forearm_id):
     from pydrake.systems.primitives import ConstantValueSource
 
-    from handover.control.receiver import ReceiverGrip, closed_joint_positions, opened_joint_positions
+    from handover.control.receiver import ReceiverGrip, closed_joint_positions, digit_of_joint, opened_joint_positions
+    from handover.hand import get_hand_model
+    from handover.hand.rotations import axis_angle_to_matrix_np
+    from handover.hand.skeleton import JOINT_NAMES
+    from handover.modelgen import receiver_hand
+    from handover.objects import load_object
     from handover.systems.sim_receiver import SimulatedReceiverController
 
-    from handover.control.receiver import digit_of_joint
-    from handover.modelgen import receiver_hand
-    from handover.hand.skeleton import JOINT_NAMES
-
-    hand_geometries, palm_geometries, body_of, digit_of = [], [], {}, {}
+    hand_geometries, palm_geometries, digit_of = [], [], {}
     for body_index in plant.GetBodyIndices(instance):
         body = plant.get_body(body_index)
         name = body.name()
         digit = "palm" if name == "palm" else digit_of_joint(JOINT_NAMES.index(name[len("seg_"):])) if name.startswith("seg_") and not name.endswith("_flexed") else ""
         for g in plant.GetCollisionGeometriesForBody(body):
             hand_geometries.append(g)
-            body_of[g] = int(body_index)
             digit_of[g] = digit
             if name == "palm":
                 palm_geometries.append(g)
     # The palm and the forearm it sits on are one person: they do not push on each other.
-    forearm = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
-               if scene_graph.model_inspector().GetName(g).endswith("receiver_forearm")]
     scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(palm_geometries), GeometrySet(forearm)))
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(palm_geometries), GeometrySet([forearm_id])))
     object_instance = plant.GetModelInstanceByName("object")
     object_geometries = instance_collision_geometries(plant, object_instance)
     grip = ReceiverGrip(q_receive=q_receive, q_closed=closed_joint_positions(q_receive), q_open=opened_joint_positions(q_receive))
-    # Taking the object: up, and towards the person (who stands across the table, +x).
-    r = scenario.receiver
     # What the person sees coming into the hand: the hand's surface (the true pose, in the
     # palm frame: the fingers hold still until the grip starts) and the object's.
-    from handover.hand.rotations import axis_angle_to_matrix_np
-    from handover.objects import load_object
-
     R_WP = axis_angle_to_matrix_np(hand.pose.theta_rad[0])
     hand_P = (hand.vertices_W_m[::4] - hand.pose.translation_m) @ R_WP
-    from handover.hand import get_hand_model
-
     palm_P = hand_P[np.asarray(get_hand_model(hand.side).part_ids)[::4] == 0]
     obj_model = load_object(scenario.object.id)
     obj_body = plant.GetBodyByName(f"{obj_model.id}_body", object_instance)
-    obj_points = np.asarray(obj_model.mesh.vertices)
-    obj_points = obj_points[:: max(1, len(obj_points) // 400)]
-    proximity = (int(plant.GetBodyByName("palm", instance).index()), hand_P, int(obj_body.index()), obj_points)
+    proximity = (int(plant.GetBodyByName("palm", instance).index()), hand_P, int(obj_body.index()), obj_model.mesh_vertices_O())
     # The instance's positions come in the tree's order (the arm's translations first);
     # the controller's targets in the actuators' (the fingers, then the arm).
     starts = sorted(plant.get_joint(j).position_start() for j in plant.GetJointIndices(instance) if plant.get_joint(j).num_positions())
     finger_positions = [starts.index(plant.GetJointByName(j.name, instance).position_start()) for j in receiver_hand.receiver_joints()]
+    # Taking the object: up, and towards the person (who stands across the table, +x).
+    r = scenario.receiver
     controller = builder.AddNamedSystem(
         "receiver.controller", SimulatedReceiverController(grip, hand_geometries, palm_geometries, object_geometries,
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
@@ -304,7 +297,7 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))
-    controller.set_geometry_bodies(body_of, digit_of)
+    controller.set_geometry_digits(digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
     builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("hand_state"))
     builder.Connect(controller.GetOutputPort("desired_state"), plant.get_desired_state_input_port(instance))

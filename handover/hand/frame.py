@@ -26,6 +26,13 @@ DEGENERATE_SIN = np.sin(np.radians(3.0))
 _MIN_LENGTH = 1e-9
 
 _WRIST, _INDEX_MCP, _MIDDLE_MCP, _PINKY_MCP, _MIDDLE_TIP = 0, 1, 4, 7, 18
+PALM_KEYPOINTS = (0, 1, 4, 7, 10)  # the wrist and the four finger MCPs: fixed to the palm
+
+
+def palm_centre_from_keypoints(keypoints) -> np.ndarray:
+    """The palm's own centre, the mean of the wrist and the four knuckles: it does not move
+    with the fingers (the hand frame's vertex-mean centre moves out as they open)."""
+    return np.asarray(keypoints, dtype=float)[list(PALM_KEYPOINTS)].mean(axis=0)
 
 
 def palm_normal_from_keypoints(keypoints, side: Hand | str) -> np.ndarray:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from handover.hand import finger_preset, get_hand_model
+from handover.hand import finger_preset, get_hand_model, palm_centre_from_keypoints
 from handover.hand import rotations as rot
 from handover.imagery.geometry import (
     SdfGrid,
@@ -48,7 +48,6 @@ from handover.types import Hand, HandPose, ReceivingGraspType
 DATASET_VERSION = 1
 GRASP_TYPES: tuple[ReceivingGraspType, ...] = tuple(ReceivingGraspType)
 SIDES: tuple[Hand, ...] = (Hand.RIGHT, Hand.LEFT)
-_PALM_IDS = (0, 1, 4, 7, 10)  # wrist and the four finger MCPs
 _INDEX_TIP, _THUMB_TIP = 17, 16
 
 
@@ -89,7 +88,7 @@ def _rest_geometry(side: Hand, grasp_type: ReceivingGraspType):
     theta = finger_preset(grasp_type, side)
     with torch.no_grad():
         kp = model.forward(torch.tensor(theta, dtype=torch.float64)[None]).keypoints[0].numpy()
-    palm_centre = kp[list(_PALM_IDS)].mean(axis=0)
+    palm_centre = palm_centre_from_keypoints(kp)
     palm_normal = np.array([0.0, 0.0, 1.0])  # rest convention: the palm faces +z
     across = _unit(kp[7] - kp[1])  # index MCP → pinky MCP
     fingers = _unit(kp[4] - kp[0])

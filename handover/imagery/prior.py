@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from handover.hand import compute_hand_frame, finger_preset, get_hand_model
+from handover.hand import compute_hand_frame, finger_preset, get_hand_model, palm_centre_from_keypoints
 from handover.hand.rotations import matrix_to_axis_angle_np
 from handover.types import Hand, HandPose, ImaginedHand, ReceivingGraspType
 
-_INDEX_MCP, _MIDDLE_MCP, _PINKY_MCP, _RING_MCP, _WRIST = 1, 4, 7, 10, 0
+_INDEX_MCP, _MIDDLE_MCP, _PINKY_MCP, _WRIST = 1, 4, 7, 0
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -52,7 +52,7 @@ def prior_imagined_hand(object_model, side: Hand | str, grasp_type: ReceivingGra
     kp = out.keypoints[0].numpy()
     # The grip in the hand's rest frame: across the knuckles, in front of the palm.
     across = _unit(kp[_PINKY_MCP] - kp[_INDEX_MCP])  # index -> little finger
-    palm_centre = (kp[_WRIST] + kp[_INDEX_MCP] + kp[_MIDDLE_MCP] + kp[_RING_MCP] + kp[_PINKY_MCP]) / 5
+    palm_centre = palm_centre_from_keypoints(kp)
     palm_normal_local = np.array([0.0, 0.0, 1.0])  # rest convention: the palm faces +z
     finger_dir_local = _unit(kp[_MIDDLE_MCP] - kp[_WRIST])
 

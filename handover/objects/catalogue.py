@@ -207,6 +207,12 @@ class ObjectModel:
         cum = np.cumsum(0.5 * norm)
         return tri, normals, cum
 
+    def mesh_vertices_O(self, max_count: int = 400) -> np.ndarray:
+        """Every k-th vertex of the mesh, at most about ``max_count`` (O, m): a cheap,
+        deterministic outline of the surface for proximity checks."""
+        vertices = np.asarray(self.mesh.vertices, float)
+        return vertices[:: max(1, len(vertices) // max_count)]
+
     def sample_point_cloud(self, n_points: int, rng: np.random.Generator | int | None = 0) -> ObjectPointCloud:
         """``n_points`` points uniformly (area-weighted) on the union mesh's surface,
         with outward unit normals, part labels and the usage mask. ``rng``: a Generator,

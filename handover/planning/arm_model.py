@@ -123,8 +123,8 @@ class ArmModel:
         # 440 N in the simulation). Held a centimetre apart by the optimiser's clearance
         # constraint, the pair would rule out ordinary poses; it is checked on its own,
         # for contact, after solving (fold_clearance_m).
-        self._fold_pairs = [(a, b) for a in geometries(("wrist_1_link",), self.arm)
-                            for b in instance_collision_geometries(plant, self.gripper)]
+        gripper = instance_collision_geometries(plant, self.gripper)
+        self._fold_pairs = [(a, b) for a in geometries(("wrist_1_link",), self.arm) for b in gripper]
 
     # Positions of the full plant are [arm (6), fingers (2)]; fingers stay open here.
     def full_q(self, q_arm: np.ndarray) -> np.ndarray:
@@ -139,9 +139,11 @@ class ArmModel:
     def min_distance_m(self, q_arm: np.ndarray) -> float:
         """Smallest signed distance between robot geometry and the table or itself."""
         self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
-        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
-        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.5)
-        return min((p.distance for p in pairs), default=0.5)
+        return self._min_distance(self.plant.get_geometry_query_input_port().Eval(self.plant_context))
+
+    @staticmethod
+    def _min_distance(query) -> float:
+        return min((p.distance for p in query.ComputeSignedDistancePairwiseClosestPoints(0.5)), default=0.5)
 
     def path_min_distance_m(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> float:
         """Smallest robot-world distance along the straight joint-space segment."""
@@ -187,9 +189,14 @@ class ArmModel:
     def fold_clearance_m(self, q_arm: np.ndarray) -> float:
         """The distance (m) between wrist 1 and the gripper at q (filtered from
         ``min_distance_m``; see ``_filter_neighbouring_links``)."""
+        return self.clearances_m(q_arm)[1]
+
+    def clearances_m(self, q_arm: np.ndarray) -> tuple[float, float]:
+        """(``min_distance_m``, ``fold_clearance_m``) at q, from one geometry query."""
         self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
-        return min(query.ComputeSignedDistancePairClosestPoints(a, b).distance for a, b in self._fold_pairs)
+        fold = min(query.ComputeSignedDistancePairClosestPoints(a, b).distance for a, b in self._fold_pairs)
+        return self._min_distance(query), fold
 
     def closest_pairs(self, q_arm: np.ndarray, count: int = 3) -> list[tuple[str, str, float]]:
         """The ``count`` closest (geometry, geometry, distance) pairs at q: what a failed

@@ -80,14 +80,28 @@ def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: Gr
 
 
 @lru_cache(maxsize=64)
+def _pickable_candidates(object_model, mounting: FingerMounting, X_key: tuple, num_points: int = 1024, seed: int = 0,
+                         avoid_usage_region: bool = True) -> tuple[np.ndarray, dict]:
+    """``table_pickable`` of the object's candidates at one table pose: it depends on
+    neither the hand nor the request, so every imagined hand and request reuses it."""
+    candidates, _ = handover_grasp_candidates(object_model, mounting, num_points, seed, avoid_usage_region)
+    mask, why_not = table_pickable(candidates, object_model, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
+    mask.setflags(write=False)
+    return mask, why_not
+
+
+def _pose_key(X: np.ndarray) -> tuple:
+    return tuple(np.asarray(X, float).ravel().tolist())
+
+
+@lru_cache(maxsize=64)
 def _grasp_counts(object_id: str, mounting: FingerMounting, X_key: tuple) -> tuple[int, int]:
     """(grasps that pick the object from the table and hold it, grasps that fit it)."""
     from handover.objects import load_object
 
     obj = load_object(object_id)
-    candidates, _ = handover_grasp_candidates(obj, mounting)
-    mask, _ = table_pickable(candidates, obj, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
-    return int(mask.sum()), len(candidates)
+    mask, _ = _pickable_candidates(obj, mounting, X_key)
+    return int(mask.sum()), len(mask)
 
 
 def best_mounting(object_id: str, X_WO_table: np.ndarray) -> FingerMounting:
@@ -164,7 +178,8 @@ def select_handover_grasp(
     t_candidates = time.perf_counter() - t0
     force = grip_force_for_mass_n(object_model.mass_kg)
     com = np.asarray(object_model.com_O_m)
-    pickable, why_not = table_pickable(candidates, object_model, X_WO_table, gripper)
+    pickable, why_not = _pickable_candidates(object_model, FingerMounting(mounting), _pose_key(X_WO_table), num_points, seed,
+                                             avoid_usage_region)
     rejected.update(why_not)
     pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
     feasible = None

@@ -86,9 +86,7 @@ def _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_
     back = -np.asarray(X_WG_handover, float)[:3, 2]
     if hand_vertices_W is None or palm_normal_W is None:
         return [ApproachOption(back, config.prehandover_distances_m[0], float("inf"), 0.0)]
-    points_O = np.asarray(object_model.mesh.vertices, float)
-    points_O = points_O[:: max(1, len(points_O) // 400)]
-    points_W = points_O @ X_WO_handover[:3, :3].T + X_WO_handover[:3, 3]
+    points_W = object_model.mesh_vertices_O() @ X_WO_handover[:3, :3].T + X_WO_handover[:3, 3]
     return rank_approaches(points_W, np.asarray(hand_vertices_W, float), palm_normal_W, back,
                            distances_m=config.prehandover_distances_m, directions=config.approach_directions)
 
@@ -210,7 +208,7 @@ def plan_handover_motion(
     segments.append(hold_segment("settle before the hand", r.q, config.settle_before_hand_s))
     segments.append(final)
     segments = [limit_speed_near(arm_carry if s.name in ("lift", "carry to the person") else arm_empty, s, hand_center_W, lim)
-                if s.name not in ("close", "settle before the hand") else s for s in segments]
+                for s in segments]
     delivery, spans = concatenate(segments)
     q_handover = final.trajectory.value(final.trajectory.end_time()).ravel()
 

@@ -78,11 +78,11 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits) -> float
     lo, hi = arm.q_lower[:6], arm.q_upper[:6]
     if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
         raise PlanningError(name, "joint limits exceeded")
-    clear = min(arm.min_distance_m(q) for q in qs.T)
+    clear, fold = np.min([arm.clearances_m(q) for q in qs.T], axis=0)
+    clear, fold = float(clear), float(fold)
     if clear < limits.check_clearance_m:
         raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
                                   f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
-    fold = min(arm.fold_clearance_m(q) for q in qs.T)
     if fold < limits.check_clearance_m:
         raise PlanningError(name, f"wrist 1 folds onto the gripper ({fold * 1000:.1f} mm apart)")
     return clear
@@ -253,6 +253,8 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     """Retime a segment so the TCP moves at most ``near_hand_tcp_speed_m_s`` while within
     ``near_hand_radius_m`` of the receiving hand (the path is unchanged)."""
     ts, qs = dense_samples(seg.trajectory, 0.01)
+    if np.allclose(qs, qs[:, :1]):  # a pause: nothing to slow down
+        return seg
     p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
     near = np.linalg.norm(p - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
     dt = np.diff(ts)
@@ -266,8 +268,8 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
     new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
     # A C2 spline: continuous accelerations (a shape-preserving cubic through the samples
-    # has steps in them). It did not remove the 15-25 N the flange reads while the final
-    # approach moves; that has another cause, still open.
+    # has steps in them). (The 15-25 N the flange once read during the approach came from
+    # the sequencer's stepped command, since streamed: see SequencerOutputs.q_rate.)
     v0 = np.zeros(qs.shape[0])
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
     out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))

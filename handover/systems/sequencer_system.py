@@ -75,14 +75,7 @@ class SequencerSystem(LeafSystem):
         return context.get_abstract_state(self._seq).get_value()
 
     def _calc_position(self, context, output):
-        """The arm command, extrapolated along the plan's velocity since the last tick (a
-        first-order hold, as a servo interpolator streams a trajectory)."""
-        o = self._get(context).out
-        if o.q_rate is None:
-            output.SetFromVector(o.q_command)
-            return
-        dt = min(max(context.get_time() - o.t_command, 0.0), self._period_s)
-        output.SetFromVector(o.q_command + o.q_rate * dt)
+        output.SetFromVector(self._get(context).out.command_at(context.get_time(), self._period_s))
 
     def _calc_utterance(self, context, output):
         seq = self._get(context)

@@ -17,7 +17,24 @@ from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover.control.receiver import OBJECT_STILL_M_S, ReceiverGrip, gap_to_object, is_holding, meet_offset, settle_on_contact
+from handover.control.receiver import (
+    OBJECT_STILL_M_S,
+    ReceiverGrip,
+    arm_offset,
+    finger_targets,
+    gap_to_object,
+    is_holding,
+    meet_offset,
+    settle_on_contact,
+)
+
+# The controller's discrete state: times (s; -1 until they happen), the holding flag, the
+# fingers' frozen targets (NaN while free) and the arm's move to meet the object (3).
+TOUCHED_AT, HOLDING, HELD_SINCE, OPENED_AT, FROZEN = 0, 1, 2, 3, 4
+
+
+def _time(x: np.ndarray, index: int) -> float | None:
+    return float(x[index]) if x[index] >= 0 else None
 
 
 class SimulatedReceiverController(LeafSystem):
@@ -58,18 +75,17 @@ class SimulatedReceiverController(LeafSystem):
         self._hand = set(hand_geometries)
         self._palm = set(palm_geometries)
         self._object = set(object_geometries)
-        self._body_of = {}  # geometry -> index of the hand body it belongs to (filled by the station)
-        self._digit_of = {}  # geometry -> digit name ("palm" for the palm)
+        self._digit_of = {}  # geometry -> digit name ("palm" for the palm), filled by the station
         n = len(grip.q_receive)
         self._n = n
         self._m = arm_joints
         self._take = np.asarray(take_W, float)
         self._take_after_s, self._take_duration_s = take_after_s, take_duration_s
         self._query = self.DeclareAbstractInputPort("query_object", AbstractValue.Make(QueryObject()))
-        # [touched_at_s (-1: not yet), holding (0/1), hand bodies touching, held_since_s (-1),
-        #  opened_at_s (-1), frozen targets (n, NaN: free), the arm's move to meet the object (3)]
         self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
-        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
+        self._frozen = slice(FROZEN, FROZEN + n)
+        self._meet = slice(FROZEN + n, FROZEN + n + 3)
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
         self._open_reach_m = open_reach_m
         self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
         self._palm_meet_reach_m = palm_meet_reach_m
@@ -81,41 +97,39 @@ class SimulatedReceiverController(LeafSystem):
                                      {self.time_ticket(), self.xd_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
 
-    def set_geometry_bodies(self, body_of: dict, digit_of: dict) -> None:
-        self._body_of = dict(body_of)
+    def set_geometry_digits(self, digit_of: dict) -> None:
         self._digit_of = dict(digit_of)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().CopyToVector()
-        query = self._query.Eval(context)
-        touching_bodies, digits, palm = set(), set(), False
-        for pair in query.ComputePointPairPenetration():
+        t = context.get_time()
+        touching, digits, palm = False, set(), False
+        for pair in self._query.Eval(context).ComputePointPairPenetration():
             a, b = pair.id_A, pair.id_B
             hand_id = a if a in self._hand and b in self._object else b if b in self._hand and a in self._object else None
             if hand_id is None:
                 continue
-            touching_bodies.add(self._body_of.get(hand_id, hand_id))
+            touching = True
             digits.add(self._digit_of.get(hand_id, ""))
             palm |= hand_id in self._palm
-        if x[4] < 0 and x[0] < 0 and (touching_bodies or self._gap_to_object(context, False, self._open_reach_m) is not None):
-            x[4] = context.get_time()  # the object comes into the hand: make way for it
-        if x[0] < 0:
+        if x[OPENED_AT] < 0 and x[TOUCHED_AT] < 0 and (touching or self._gap_to_object(context, False, self._open_reach_m) is not None):
+            x[OPENED_AT] = t  # the object comes into the hand: make way for it
+        if x[TOUCHED_AT] < 0 and self._object_still(context):
             # A person closes on what has arrived in the hand, not on an object still
             # sliding in past the fingers: the object held still, touching or within reach.
-            gap = self._gap_to_object(context, require_still=True)
-            if gap is not None or (touching_bodies and self._object_still(context)):
-                x[0] = context.get_time()
+            gap = self._gap_to_object(context, require_still=False)  # still: checked above
+            if gap is not None or touching:
+                x[TOUCHED_AT] = t
                 palm_gap = None if self._palm_P is None else self._gap_to_object(
                     context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
-                x[-3:] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
-        x[1] = 1.0 if is_holding(palm, digits) else 0.0
-        x[2] = len(touching_bodies)
-        if x[1] > 0 and x[3] < 0:
-            x[3] = context.get_time()  # from now on the person takes the object
-        if x[0] >= 0:  # gripping: fingers that meet the object stop there and press
+                x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
+        x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
+        if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
+            x[HELD_SINCE] = t  # from now on the person takes the object
+        if x[TOUCHED_AT] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[self._fingers]
-            targets = self._grip.target(context.get_time(), x[0], x[4] if x[4] >= 0 else None)
-            _, x[5:-3] = settle_on_contact(targets, q_now, digits, x[5:-3])
+            targets = self._grip.target(t, _time(x, TOUCHED_AT), _time(x, OPENED_AT))
+            _, x[self._frozen] = settle_on_contact(targets, q_now, digits, x[self._frozen])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
     def _object_still(self, context) -> bool:
@@ -126,15 +140,13 @@ class SimulatedReceiverController(LeafSystem):
 
     def _gap_to_object(self, context, require_still: bool = True, reach_m: float | None = None,
                        hand_points_P: np.ndarray | None = None) -> np.ndarray | None:
-        """``gap_to_object`` (within ``reach_m``, default the grip's) for the hand and
-        object as they are now (None while the object is still being brought in, with
-        ``require_still``)."""
-        if self._proximity is None:
+        """``gap_to_object`` (within ``reach_m``, default the grip's) for the hand (or
+        ``hand_points_P`` of it) and the object as they are now (None while the object is
+        still being brought in, with ``require_still``)."""
+        if self._proximity is None or (require_still and not self._object_still(context)):
             return None
         palm, hand_P, obj, obj_O = self._proximity
         hand_P = hand_P if hand_points_P is None else hand_points_P
-        if require_still and not self._object_still(context):
-            return None
         poses = self._poses.Eval(context)
         X_WP, X_WO = poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
         return gap_to_object(hand_P @ X_WP[:3, :3].T + X_WP[:3, 3], obj_O @ X_WO[:3, :3].T + X_WO[:3, 3],
@@ -143,16 +155,10 @@ class SimulatedReceiverController(LeafSystem):
     def _calc_desired(self, context, output: BasicVector):
         x = context.get_discrete_state_vector().CopyToVector()
         t = context.get_time()
-        q = self._grip.target(t, x[0] if x[0] >= 0 else None, x[4] if x[4] >= 0 else None)
-        q = np.where(np.isnan(x[5:-3]), q, x[5:-3])
-        arm = np.zeros(self._m)
-        if x[0] >= 0:  # meeting the object
-            s = np.clip((t - x[0]) / self._meet_s, 0.0, 1.0)
-            arm = arm + x[-3:] * (s * s * (3.0 - 2.0 * s))
-        if x[3] >= 0:
-            s = np.clip((t - x[3] - self._take_after_s) / self._take_duration_s, 0.0, 1.0)
-            arm = arm + self._take * (s * s * (3.0 - 2.0 * s))
+        q = finger_targets(self._grip, t, _time(x, TOUCHED_AT), _time(x, OPENED_AT), x[self._frozen])
+        arm = arm_offset(t, _time(x, TOUCHED_AT), x[self._meet], self._meet_s, _time(x, HELD_SINCE), self._take,
+                         self._take_after_s, self._take_duration_s)
         output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):
-        output.SetFromVector([context.get_discrete_state_vector().GetAtIndex(1)])
+        output.SetFromVector([context.get_discrete_state_vector().GetAtIndex(HOLDING)])
