@@ -38,14 +38,19 @@ class HandoverGraspResult:
 
 @lru_cache(maxsize=64)
 def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points: int = 1024, seed: int = 0,
-                              avoid_usage_region: bool = True):
+                              avoid_usage_region: bool = True, table_pose_key: tuple | None = None):
     """The object's grasp candidates off its usage region. They do not depend on the hand,
-    so they are computed once per object, mounting and seed and reused."""
+    so they are computed once per object, mounting and seed and reused.
+    ``table_pose_key`` (X_WO of the object lying on the table, flattened): the candidates
+    that pick it from there, as the same grasp picks it and hands it over (no regrasp);
+    grasps low on a flat object are raised until the fingertips clear the table, holding
+    it with the lower end of the pads."""
     cloud = object_model.sample_point_cloud(num_points, seed)
     # About 10 000 candidates judged (at least 100 kept for most objects that fit), most
     # rejected by a coarse pass on a quarter of the points.
     config = GraspSearchConfig(avoid_usage_region=avoid_usage_region, num_seed_points=400, num_approach_angles=8, seed=seed)
-    candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config)
+    X_SO = None if table_pose_key is None else np.array(table_pose_key, float).reshape(4, 4)
+    candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config, X_SO)
     return tuple(candidates), rejected
 
 
@@ -84,14 +89,15 @@ def _pickable_candidates(object_model, mounting: FingerMounting, X_key: tuple, n
                          avoid_usage_region: bool = True) -> tuple[np.ndarray, dict]:
     """``table_pickable`` of the object's candidates at one table pose: it depends on
     neither the hand nor the request, so every imagined hand and request reuses it."""
-    candidates, _ = handover_grasp_candidates(object_model, mounting, num_points, seed, avoid_usage_region)
+    candidates, _ = handover_grasp_candidates(object_model, mounting, num_points, seed, avoid_usage_region, X_key)
     mask, why_not = table_pickable(candidates, object_model, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
     mask.setflags(write=False)
     return mask, why_not
 
 
 def _pose_key(X: np.ndarray) -> tuple:
-    return tuple(np.asarray(X, float).ravel().tolist())
+    """A table pose as a cache key (rounded: the same pose computed twice hits it)."""
+    return tuple(np.round(np.asarray(X, float), 6).ravel().tolist())
 
 
 @lru_cache(maxsize=64)
@@ -108,7 +114,7 @@ def best_mounting(object_id: str, X_WO_table: np.ndarray) -> FingerMounting:
     """The 2FG7 finger mounting with the most grasps that pick this object from the table,
     then the most that fit it (inward when neither has any). The fingers are turned by
     hand on the real gripper: this says which way to fit them for the object."""
-    key = tuple(np.round(np.asarray(X_WO_table, float), 6).ravel())
+    key = _pose_key(X_WO_table)
     counts = {m: _grasp_counts(object_id, m, key) for m in (FingerMounting.INWARD, FingerMounting.OUTWARD)}
     return max(counts, key=lambda m: (counts[m], m == FingerMounting.INWARD))
 
@@ -173,7 +179,8 @@ def select_handover_grasp(
     already has one for this hand; else it is built here."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
-    candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region)
+    candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region,
+                                                     _pose_key(X_WO_table))
     rejected = dict(rejected)
     t_candidates = time.perf_counter() - t0
     force = grip_force_for_mass_n(object_model.mass_kg)

@@ -31,3 +31,17 @@ def test_the_carry_check_allows_for_any_orientation_and_favours_grasps_near_the_
         assert m <= gravity_torque_margin(capped, X_TABLE, com, obj.mass_kg, force) + 1e-9
     levers = np.array([np.linalg.norm(np.cross(g.X_OG[:3, 0], com - g.X_OG[:3, 3])) for g in candidates])
     assert levers[margins >= 2.0].max() < levers[margins < 2.0].max()
+
+
+def test_candidates_for_an_object_on_the_table_all_clear_the_table():
+    from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support
+    from handover.planning.handover_grasp import _pose_key
+
+    obj = load_object("screwdriver")
+    free, _ = handover_grasp_candidates(obj, FingerMounting.INWARD)
+    on_table, _ = handover_grasp_candidates(obj, FingerMounting.INWARD, table_pose_key=_pose_key(X_TABLE))
+    gripper = GripperGeometry.for_mounting(FingerMounting.INWARD)
+    clear = lambda cs: clears_support(np.stack([g.X_OG for g in cs]), X_TABLE, gripper, GraspSearchConfig.support_clearance_m)
+    assert on_table and clear(on_table).all()
+    # Grasps low on the handle are raised until the fingertips clear the table, not lost.
+    assert len(on_table) > clear(free).sum()
