@@ -278,8 +278,9 @@ def _object_in_gripper(tcp_frame, body, plant_context) -> np.ndarray:
 
 def _creep(X_GO_before: np.ndarray, X_GO_after: np.ndarray) -> tuple[float, float]:
     """How far (m) and how much (deg) the object moved in the gripper."""
-    dR = X_GO_before[:3, :3].T @ X_GO_after[:3, :3]
-    angle = float(np.degrees(np.arccos(np.clip((np.trace(dR) - 1.0) / 2.0, -1.0, 1.0))))
+    from handover.hand.rotations import matrix_to_axis_angle_np
+
+    angle = float(np.degrees(np.linalg.norm(matrix_to_axis_angle_np(X_GO_before[:3, :3].T @ X_GO_after[:3, :3]))))
     return float(np.linalg.norm(X_GO_after[:3, 3] - X_GO_before[:3, 3])), angle
 
 

@@ -26,7 +26,6 @@ from handover.planning.pick import GRAVITY_M_S2
 from handover.types import FINAL_APPROACH_SEGMENT, HandoverStatus, Stage
 
 
-
 @dataclass(frozen=True)
 class SequencerConfig:
     perception_attempts: int = 3

@@ -293,11 +293,11 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
                                                            take_W=(r.take_pull_m, 0.0, r.take_lift_m),
                                                            arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
                                                            palm_normal_W=hand.frame.palm_normal,
-                                                           finger_position_indices=finger_positions, palm_points_P=palm_P)
+                                                           finger_position_indices=finger_positions, palm_points_P=palm_P,
+                                                           geometry_digits=digit_of)
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))
-    controller.set_geometry_digits(digit_of)
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
     builder.Connect(plant.get_state_output_port(instance), controller.GetInputPort("hand_state"))
     builder.Connect(controller.GetOutputPort("desired_state"), plant.get_desired_state_input_port(instance))

@@ -46,8 +46,9 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     grasps low on a flat object are raised until the fingertips clear the table, holding
     it with the lower end of the pads."""
     cloud = object_model.sample_point_cloud(num_points, seed)
-    # About 10 000 candidates judged (at least 100 kept for most objects that fit), most
-    # rejected by a coarse pass on a quarter of the points.
+    # About 10 000 candidates judged (at least 100 kept for most free objects that fit;
+    # fewer on the table, which rules out those from below and the side), most rejected by
+    # a coarse pass on a quarter of the points.
     config = GraspSearchConfig(avoid_usage_region=avoid_usage_region, num_seed_points=400, num_approach_angles=8, seed=seed)
     X_SO = None if table_pose_key is None else np.array(table_pose_key, float).reshape(4, 4)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config, X_SO)
@@ -179,13 +180,14 @@ def select_handover_grasp(
     already has one for this hand; else it is built here."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
+    table_key = _pose_key(X_WO_table)
     candidates, rejected = handover_grasp_candidates(object_model, FingerMounting(mounting), num_points, seed, avoid_usage_region,
-                                                     _pose_key(X_WO_table))
+                                                     table_key)
     rejected = dict(rejected)
     t_candidates = time.perf_counter() - t0
     force = grip_force_for_mass_n(object_model.mass_kg)
     com = np.asarray(object_model.com_O_m)
-    pickable, why_not = _pickable_candidates(object_model, FingerMounting(mounting), _pose_key(X_WO_table), num_points, seed,
+    pickable, why_not = _pickable_candidates(object_model, FingerMounting(mounting), table_key, num_points, seed,
                                              avoid_usage_region)
     rejected.update(why_not)
     pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]

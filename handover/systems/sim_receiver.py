@@ -49,7 +49,8 @@ class SimulatedReceiverController(LeafSystem):
     def __init__(self, grip: ReceiverGrip, hand_geometries, palm_geometries, object_geometries, period_s: float = 0.01,
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
-                 open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.04):
+                 open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.04,
+                 geometry_digits: dict | None = None):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
@@ -62,7 +63,8 @@ class SimulatedReceiverController(LeafSystem):
         ``palm_points_P`` (palm frame): the palm's own surface; with it the hand meets the
         object palm first when the palm is within ``palm_meet_reach_m`` of it (a power grip
         closes the fingers against the palm: fingers alone push a handle out once the
-        gripper lets go)."""
+        gripper lets go).
+        ``geometry_digits``: hand geometry -> the digit it belongs to ("palm" for the palm)."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -75,7 +77,7 @@ class SimulatedReceiverController(LeafSystem):
         self._hand = set(hand_geometries)
         self._palm = set(palm_geometries)
         self._object = set(object_geometries)
-        self._digit_of = {}  # geometry -> digit name ("palm" for the palm), filled by the station
+        self._digit_of = dict(geometry_digits or {})
         n = len(grip.q_receive)
         self._n = n
         self._m = arm_joints
@@ -96,9 +98,6 @@ class SimulatedReceiverController(LeafSystem):
         self.DeclareVectorOutputPort("desired_state", 2 * (n + arm_joints), self._calc_desired,
                                      {self.time_ticket(), self.xd_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
-
-    def set_geometry_digits(self, digit_of: dict) -> None:
-        self._digit_of = dict(digit_of)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().CopyToVector()
