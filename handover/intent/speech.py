@@ -117,6 +117,10 @@ def _check_audible(samples: np.ndarray) -> None:
 # ----------------------------------------------------------------------------- wake phrase
 
 _TOKEN = re.compile(r"[A-Za-z0-9']+")
+# Whisper's decoder is told the wake phrase to listen for (faster-whisper's hotwords, a
+# prompt that biases it towards a vocabulary): without it tiny.en hears one synthetic
+# voice's "Hey robot" as "Aromat" on some CPUs, whose int8 kernels round differently.
+WAKE_HOTWORDS = "Hey robot"
 # What Whisper writes for a spoken "hey": the word and its near-homophones.
 _HEY = ("hey", "hay", "hei", "heh", "eh", "a", "ay", "aye", "hi", "hey-", "okay", "ok", "oi", "yo")
 _ROBOT_MIN_RATIO = 0.7  # difflib ratio: "robert" 0.73, "robots" 0.91, "rob" 0.75; "rabbit" 0.33
@@ -187,7 +191,8 @@ class SpeechRecognizer:
         _check_audible(samples)
         try:
             segments, _ = self._model.transcribe(samples, language=self.language, beam_size=1,
-                                                 condition_on_previous_text=False, vad_filter=False)
+                                                 condition_on_previous_text=False, vad_filter=False,
+                                                 hotwords=WAKE_HOTWORDS)
             text = " ".join(s.text.strip() for s in segments if s.no_speech_prob < 0.8).strip()
         except (RuntimeError, ValueError) as exc:
             raise SpeechError(f"speech recognition failed: {exc}") from None

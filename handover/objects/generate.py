@@ -30,7 +30,7 @@ import trimesh
 from handover.meshio import obj_text as mesh_obj_text
 
 from handover.objects.designs import DESIGNS, MATERIALS, OBJECT_IDS, ObjectDesign, PartDesign
-from handover.objects.primitives import _fmt, _fmt_vec
+from handover.objects.primitives import ROUNDING_NOISE, _fmt, _fmt_vec
 
 __all__ = ["BuiltObject", "build_object", "generate", "object_files", "main", "DEFAULT_OUT_DIR"]
 
@@ -124,7 +124,7 @@ def _canonical_mesh(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray
 def _r(x: float, digits: int = 10) -> float:
     """Round to ``digits`` significant digits, for short, stable JSON numbers."""
     x = float(x)
-    return 0.0 if x == 0.0 else float(f"{x:.{digits}g}") + 0.0
+    return 0.0 if abs(x) < ROUNDING_NOISE else float(f"{x:.{digits}g}") + 0.0
 
 
 def _rl(a, digits: int = 10):

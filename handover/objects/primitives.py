@@ -56,7 +56,15 @@ def pose_to_xyz_rpy(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return X[:3, 3].copy(), rpy
 
 
+# Below this a number in the generated files is rounding noise (a centre of mass 1e-18 m
+# off the axis, an angle of 2e-16 rad) that another numpy release computes differently:
+# it is written as 0, so the files do not depend on the release.
+ROUNDING_NOISE = 1e-12
+
+
 def _fmt(x: float) -> str:
+    if abs(float(x)) < ROUNDING_NOISE:
+        return "0"
     s = f"{float(x):.9g}"
     return "0" if s in ("-0", "0") else s
 
