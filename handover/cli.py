@@ -96,7 +96,8 @@ def _pick_summary(reports) -> dict:
     }
 
 
-def _cmd_grasps(args) -> int:
+def _grasp_report(object_id: str, hand: str, args, imaginer=None) -> dict:
+    """One object and hand: candidates, selection, matching and IK checks, with timings."""
     import time
 
     import numpy as np
@@ -108,25 +109,28 @@ def _cmd_grasps(args) -> int:
     from handover.objects import load_object
     from handover.planning.handover_grasp import select_over_imagined_hands
 
-    obj = load_object(args.object)  # an unknown id fails here, listing the valid ones
-    scenario = load_scenario(scenario_path("default"))
-    scenario.object.id = args.object
+    obj = load_object(object_id)  # an unknown id fails here, listing the valid ones
+    # The handover's work cell (the benchmark's): the object beside the robot, the
+    # finger mounting "auto" unless given.
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = object_id
     scenario.gripper_mounting = args.mounting or scenario.gripper_mounting
     scenario.validate()
-    mounting = scenario.mounting.value  # "auto" resolved for this object
+    t0 = time.perf_counter()
+    mounting = scenario.mounting.value  # "auto" resolved for this object (its candidates, both mountings)
+    t_mounting = time.perf_counter() - t0
     # The real receiving hand: one the simulated receiver would hold out, from the seed.
-    real = sample_receiving_hand(np.random.default_rng(args.seed), side=args.hand, beta=np.zeros(10))
+    real = sample_receiving_hand(np.random.default_rng(args.seed), side=hand, beta=np.zeros(10))
     forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
     t0 = time.perf_counter()
-    if args.imagery == "prior":
-        hands = [prior_imagined_hand(obj, args.hand, real.grasp_type)]
+    if imaginer is None:
+        hands = [prior_imagined_hand(obj, hand, real.grasp_type)]
     else:
-        from handover.imagery.imagine import make_imaginer
         from handover.intent.text import render_task
         from handover.types import Hand
 
-        imagination = make_imaginer("diffusion").imagine(render_task(obj.id, Hand(args.hand)), obj.sample_point_cloud(1024, args.seed),
-                                                  samples=4, seed=args.seed, grasp_type=real.grasp_type)
+        imagination = imaginer.imagine(render_task(obj.id, Hand(hand)), obj.sample_point_cloud(1024, args.seed),
+                                       samples=4, seed=args.seed, grasp_type=real.grasp_type)
         hands = list(imagination.hands)
     t_imagine = time.perf_counter() - t0
     # The imagined hands best first: the first for which a grasp is feasible is kept.
@@ -136,7 +140,7 @@ def _cmd_grasps(args) -> int:
     sel = result.selection
     out = {
         "object": obj.id,
-        "hand": args.hand,
+        "hand": hand,
         "mounting": mounting,
         "imagined_hand": imagined.source,
         "num_candidates": result.num_candidates,
@@ -144,7 +148,9 @@ def _cmd_grasps(args) -> int:
         "feasible": sel.feasible,
         "reason": sel.reason,
         "rejected": sel.rejected,
-        "timings_s": {"imagine_s": t_imagine, **result.timings_s},
+        # grasp_stage_s: candidates (with the mounting's choice), selection and matching.
+        "timings_s": {"imagine_s": t_imagine, "mounting_s": t_mounting, **result.timings_s,
+                      "grasp_stage_s": t_mounting + result.timings_s["total_s"]},
     }
     if sel.feasible:
         out.update(
@@ -159,19 +165,66 @@ def _cmd_grasps(args) -> int:
             q_handover_rad=sel.q_handover_rad.tolist(),
             q_pick_rad=sel.q_pick_rad.tolist(),
         )
-    if args.json:
-        print(json.dumps(out))
+    return out
+
+
+def _print_grasp_report(out: dict) -> None:
+    import numpy as np
+
+    print(f"{out['object']}, {out['hand']} hand, {out['mounting']} mounting: {out['num_candidates']} candidates, "
+          f"{out['num_pickable_from_table']} also pickable from the table")
+    if out["feasible"]:
+        terms = out["objective"]
+        angle = float(np.degrees(np.arccos(np.clip(terms["cos_approach_hand"], -1, 1))))
+        print(f"  selected: width {out['grasp']['width_m'] * 1000:.1f} mm, approach {angle:.0f} deg from the hand's direction, "
+              f"{terms['centre_distance_m'] * 100:.1f} cm from the hand centre, clearance {out['clearance_to_hand_m'] * 100:.1f} cm")
     else:
-        print(f"{obj.id}, {args.hand} hand, {mounting} mounting: {result.num_candidates} candidates, "
-              f"{result.num_pickable} also pickable from the table")
-        if sel.feasible:
-            angle = float(np.degrees(np.arccos(np.clip(sel.terms.cos_approach_hand, -1, 1))))
-            print(f"  selected: width {sel.grasp.width_m * 1000:.1f} mm, approach {angle:.0f} deg from the hand's direction, "
-                  f"{sel.terms.centre_distance_m * 100:.1f} cm from the hand centre, clearance {sel.terms.clearance_to_hand_m * 100:.1f} cm")
-        else:
-            print(f"  {sel.reason}")
-        print("  timings: " + ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in out["timings_s"].items()))
-    return 0 if sel.feasible else 1
+        print(f"  {out['reason']}")
+    print("  timings: " + ", ".join(f"{k[:-2]} {v * 1000:.0f} ms" for k, v in out["timings_s"].items() if k.endswith("_s"))
+          + f" ({out['timings_s'].get('hands_tried', 1):.0f} imagined hands tried)")
+
+
+def _cmd_grasps(args) -> int:
+    import numpy as np
+
+    from handover.objects import OBJECT_IDS
+
+    object_ids = list(OBJECT_IDS) if args.object == "all" else args.object.split(",")
+    hands = ["left", "right"] if args.hand == "both" else [args.hand]
+    imaginer = None
+    if args.imagery == "diffusion":
+        from handover.imagery.imagine import make_imaginer
+
+        imaginer = make_imaginer("diffusion")
+    reports = []
+    for object_id in object_ids:
+        for hand in hands:
+            reports.append(_grasp_report(object_id, hand, args, imaginer))
+            if not args.json:
+                _print_grasp_report(reports[-1])
+    if len(reports) == 1:
+        if args.json:
+            print(json.dumps(reports[0]))
+        return 0 if reports[0]["feasible"] else 1
+    # Candidates, selection and matching per object and hand (imagination apart).
+    stage_s = np.array([r["timings_s"]["grasp_stage_s"] for r in reports])
+    summary = {
+        "feasible": sum(r["feasible"] for r in reports),
+        "cases": len(reports),
+        "grasp_stage_s": {"median": float(np.median(stage_s)), "p90": float(np.percentile(stage_s, 90)), "max": float(stage_s.max())},
+        "mounting_s_median": float(np.median([r["timings_s"]["mounting_s"] for r in reports])),
+        "candidates_s_median": float(np.median([r["timings_s"]["candidates_s"] for r in reports])),
+        "selection_s_median": float(np.median([r["timings_s"]["selection_s"] for r in reports])),
+        "mounting": {r["object"]: r["mounting"] for r in reports},
+        "infeasible": [f"{r['object']}/{r['hand']}: {r['reason']}" for r in reports if not r["feasible"]],
+    }
+    if args.json:
+        print(json.dumps({"results": reports, "summary": summary}))
+    else:
+        g = summary["grasp_stage_s"]
+        print(f"{summary['feasible']} of {summary['cases']} feasible; candidates + selection + matching: median "
+              f"{g['median'] * 1000:.0f} ms, 90th percentile {g['p90'] * 1000:.0f} ms, max {g['max'] * 1000:.0f} ms")
+    return 0
 
 
 def _cmd_gallery(args) -> int:
@@ -229,8 +282,8 @@ def main(argv: list[str] | None = None) -> int:
     pick.set_defaults(func=_cmd_pick)
 
     grasps = sub.add_parser("grasps", help="candidate 2FG7 grasps, selection against the imagined hand, matching")
-    grasps.add_argument("--object", required=True, help="object id (see models/objects)")
-    grasps.add_argument("--hand", choices=["left", "right"], required=True)
+    grasps.add_argument("--object", required=True, help="object id (see models/objects), ID,ID or all")
+    grasps.add_argument("--hand", choices=["left", "right", "both"], required=True)
     grasps.add_argument("--mounting", choices=["inward", "outward", "auto"],
                         help="2FG7 finger mounting (auto: the one with the most grasps that pick the object)")
     grasps.add_argument("--seed", type=int, default=0, help="seed of the receiving hand's pose")

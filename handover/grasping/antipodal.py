@@ -101,28 +101,29 @@ def _frames(centers: np.ndarray, closing: np.ndarray, approach: np.ndarray) -> n
 
 
 def _in_frames(P: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Points P (M,3) in K frames (R (K,3,3), origins c (K,3)): (3, M, K) float32.
+    """Points P (M,3) in K frames (R (K,3,3), origins c (K,3)): (K, 3, M) float32, one
+    row of coordinates per frame, so the survivors of a check are a cheap row selection.
 
     One GEMM for all frames, which is ~30x faster than a batched einsum here.
     """
-    K = len(R)
     R32 = R.astype(np.float32)
-    R_flat = R32.transpose(1, 2, 0).reshape(3, 3 * K)  # [a, b*K + k] = R[k, a, b]
-    out = (P.astype(np.float32) @ R_flat).reshape(len(P), 3, K)
-    offset = np.einsum("ka,kab->bk", c.astype(np.float32), R32)  # c expressed in each frame
-    return (out - offset[None]).transpose(1, 0, 2)
+    axes = R32.transpose(0, 2, 1).reshape(-1, 3)  # row 3k + a: frame k's axis a in O
+    out = (axes @ P.astype(np.float32).T).reshape(len(R), 3, len(P))
+    offset = np.einsum("kba,kb->ka", R32, c.astype(np.float32))  # c expressed in each frame
+    return out - offset[:, :, None]
 
 
-def _patch_rms(mask: np.ndarray, P_O: np.ndarray, closing_axes: np.ndarray, count: np.ndarray) -> np.ndarray:
-    """RMS radius of each masked patch in the pad's plane (perpendicular to the closing
-    axis), from GEMM sums: total spread minus the spread along the axis."""
+def _patch_rms(mask: np.ndarray, P_O: np.ndarray, x: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """RMS radius of each masked patch (K, M) in the pad's plane (perpendicular to the
+    closing axis), from GEMM sums: the total spread minus the spread along the axis, whose
+    coordinate is x (K, M)."""
     n = np.maximum(count, 1).astype(np.float32)
-    m = mask.T.astype(np.float32)  # (K', M)
+    m = mask.astype(np.float32)
     mean = (m @ P_O) / n[:, None]
     mean_sq = (m @ np.einsum("mj,mj->m", P_O, P_O)) / n
-    along = P_O @ closing_axes.T  # (M, K')
-    mean_a = np.einsum("km,mk->k", m, along) / n
-    mean_a2 = np.einsum("km,mk->k", m, along * along) / n
+    mx = np.where(mask, x, 0.0)
+    mean_a = mx.sum(axis=1) / n
+    mean_a2 = (mx * x).sum(axis=1) / n
     var = (mean_sq - np.einsum("kj,kj->k", mean, mean)) - (mean_a2 - mean_a**2)
     return np.sqrt(np.maximum(var, 0.0)).astype(float)
 
@@ -158,14 +159,20 @@ def evaluate_grasps(
     if X_SO is not None and config.max_approach_up_component is not None:
         up = (X_SO[None] @ X_OG)[:, 2, 2]  # z of the approach axis on the support
         alive = alive[fail(alive, up > config.max_approach_up_component, "approach from below the table")]
+    if X_SO is not None:
+        # Before the costly point transforms: grasps that meet the table wherever the
+        # recentring below moves them (at most half the opening along the closing axis).
+        slack = np.abs((X_SO[None] @ X_OG[alive])[:, 2, 0]) * open_half
+        alive = alive[fail(alive, support_height_m(X_OG[alive], X_SO, gripper) + slack < config.support_clearance_m,
+                           "gripper hits the table")]
     # Width: the fingers stop at the outermost points inside the pads' footprint.
     R = X_OG[alive, :3, :3]
-    x, y, z = _in_frames(cloud.points_O_m, R, X_OG[alive, :3, 3])  # each (M, K')
-    ay = np.abs(y)
-    between = (ay < hy) & (np.abs(z) < hz) & (np.abs(x) < open_half)
-    has = between.any(axis=0)
-    x_max = np.where(between, x, -np.inf).max(axis=0)
-    x_min = np.where(between, x, np.inf).min(axis=0)
+    F = _in_frames(cloud.points_O_m, R, X_OG[alive, :3, 3])  # (K', 3, M): x, y, z of each point
+    x, y, z = F[:, 0], F[:, 1], F[:, 2]
+    between = (np.abs(y) < hy) & (np.abs(z) < hz) & (np.abs(x) < open_half)
+    has = between.any(axis=1)
+    x_max = np.where(between, x, -np.inf).max(axis=1)
+    x_min = np.where(between, x, np.inf).min(axis=1)
     x_max[~has] = 0.0
     x_min[~has] = 0.0
     w = (x_max - x_min).astype(float)
@@ -180,38 +187,38 @@ def evaluate_grasps(
     wide = has & ~narrow & (w > gripper.max_width_m - 2 * gripper.approach_clearance_m)
     reason[alive[wide]] = "wider than the fingers open"
     keep = ~(bad | narrow | wide)
-    alive, x, y, ay, z, between = alive[keep], x[:, keep], y[:, keep], ay[:, keep], z[:, keep], between[:, keep]
-    x = x - shift[keep][None, :].astype(np.float32)
+    if X_SO is not None:  # recentred, the gripper may now meet the table
+        keep &= fail(alive, keep & ~clears_support(X_OG[alive], X_SO, gripper, config.support_clearance_m), "gripper hits the table")
+    alive, F, between, shift = alive[keep], F[keep], between[keep], shift[keep]
+    F[:, 0] -= shift[:, None].astype(np.float32)
     half = (width[alive] / 2).astype(np.float32)
-    if X_SO is not None:
-        keep = fail(alive, ~clears_support(X_OG[alive], X_SO, gripper, config.support_clearance_m), "gripper hits the table")
-        alive, x, y, ay, z = alive[keep], x[:, keep], y[:, keep], ay[:, keep], z[:, keep]
-        between, half = between[:, keep], half[keep]
     # Swept volumes of the approach: the open fingers and the body, from the flange side.
-    ax = np.abs(x)
+    x, y, z = F[:, 0], F[:, 1], F[:, 2]
+    ax, ay = np.abs(x), np.abs(y)
     finger_sweep = (ay < hy) & (z < hz) & (ax > open_half - gripper.approach_clearance_m) & (
         ax < open_half + gripper.finger_thickness_m
     )
     body_sweep = (ax < gripper.body_half_x_m) & (ay < gripper.body_half_y_m) & (z < -hz)
-    keep = fail(alive, (finger_sweep | body_sweep).any(axis=0), "gripper collides with the object on approach")
-    alive, x, y, z, between, half = alive[keep], x[:, keep], y[:, keep], z[:, keep], between[:, keep], half[keep]
+    keep = fail(alive, (finger_sweep | body_sweep).any(axis=1), "gripper collides with the object on approach")
+    alive, F, between, half = alive[keep], F[keep], between[keep], half[keep]
+    x, z = F[:, 0], F[:, 2]
     # Friction cones at the two contact bands.
     # Only surface that faces a pad can bear its load: a flat pad pressing along -x
     # touches points whose normal has a +x component; edges and tangent faces in the
     # band (a box's top rim) carry nothing.
     band = config.contact_band_m
-    N_x = cloud.normals_O.astype(np.float32) @ X_OG[alive, :3, 0].T.astype(np.float32)  # (M, K')
-    plus = between & (x > half[None, :] - band) & (N_x > 0.2)
-    minus = between & (x < -half[None, :] + band) & (N_x < -0.2)
-    n_plus = plus.sum(axis=0)
-    n_minus = minus.sum(axis=0)
-    # A flat pad on an edge or a curved patch presses along its own normal, which the
-    # surface supports if it lies inside the cone around the patch's mean normal.
     N32 = cloud.normals_O.astype(np.float32)
     closing_axes = X_OG[alive, :3, 0].astype(np.float32)
+    N_x = closing_axes @ N32.T  # (K', M)
+    plus = between & (x > half[:, None] - band) & (N_x > 0.2)
+    minus = between & (x < -half[:, None] + band) & (N_x < -0.2)
+    n_plus = plus.sum(axis=1)
+    n_minus = minus.sum(axis=1)
+    # A flat pad on an edge or a curved patch presses along its own normal, which the
+    # surface supports if it lies inside the cone around the patch's mean normal.
 
     def mean_normal_cos(mask: np.ndarray, sign: float) -> np.ndarray:
-        n_sum = mask.T.astype(np.float32) @ N32  # (K', 3), summed normals in O: one GEMM
+        n_sum = mask.astype(np.float32) @ N32  # (K', 3), summed normals in O: one GEMM
         return sign * np.einsum("kj,kj->k", n_sum, closing_axes) / np.maximum(np.linalg.norm(n_sum, axis=1), 1e-9)
 
     cos_plus = mean_normal_cos(plus, 1.0)
@@ -220,23 +227,21 @@ def evaluate_grasps(
     quality[alive] = q
     support[alive] = np.minimum(n_plus, n_minus)
     P32 = cloud.points_O_m.astype(np.float32)
-    contacts[alive, 0] = (plus.T.astype(np.float32) @ P32) / np.maximum(n_plus, 1)[:, None]
-    contacts[alive, 1] = (minus.T.astype(np.float32) @ P32) / np.maximum(n_minus, 1)[:, None]
+    contacts[alive, 0] = (plus.astype(np.float32) @ P32) / np.maximum(n_plus, 1)[:, None]
+    contacts[alive, 1] = (minus.astype(np.float32) @ P32) / np.maximum(n_minus, 1)[:, None]
     # How far each patch spreads over its pad: it decides the torque a grip can resist.
-    patch_radius[alive] = np.minimum(
-        _patch_rms(plus, P32, closing_axes, n_plus), _patch_rms(minus, P32, closing_axes, n_minus)
-    )
+    patch_radius[alive] = np.minimum(_patch_rms(plus, P32, x, n_plus), _patch_rms(minus, P32, x, n_minus))
     few = (n_plus < config.min_contact_points) | (n_minus < config.min_contact_points)
     # A rubber pad carries little load near its free edge: the contact's centre must sit
     # some way in from the fingertip's end (a flat object barely above a table fails).
-    z_plus = np.where(plus, z, 0.0).sum(axis=0) / np.maximum(n_plus, 1)
-    z_minus = np.where(minus, z, 0.0).sum(axis=0) / np.maximum(n_minus, 1)
+    z_plus = np.where(plus, z, 0.0).sum(axis=1) / np.maximum(n_plus, 1)
+    z_minus = np.where(minus, z, 0.0).sum(axis=1) / np.maximum(n_minus, 1)
     few |= np.maximum(z_plus, z_minus) > hz - config.min_contact_inset_m
     keep = fail(alive, few, "too little contact")
     cos_cone = 1.0 / math.sqrt(1.0 + config.friction_coefficient**2)
     keep &= fail(alive, keep & (q < cos_cone), "contacts outside the friction cone")
     if config.avoid_usage_region:
-        touches = ((plus | minus) & cloud.usage_mask[:, None]).any(axis=0)
+        touches = ((plus | minus) & cloud.usage_mask[None, :]).any(axis=1)
         keep &= fail(alive, keep & touches, "touches the human-usage region")
     ok = reason == ""
     return GraspEvaluation(
@@ -245,24 +250,27 @@ def evaluate_grasps(
     )
 
 
-def clears_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
-    """(K,) True where the open gripper at X_OG stays `clearance_m` above the support
-    plane z = 0 of S when the object lies at X_SO."""
+def support_height_m(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry) -> np.ndarray:
+    """(K,) the open gripper's lowest point above the support plane z = 0 of S, at X_OG
+    on the object lying at X_SO."""
     corners = gripper.box_corners_G(gripper.max_width_m)
     X_SG = X_SO[None] @ np.asarray(X_OG)
     z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
-    return z_S.min(axis=1) >= clearance_m
+    return z_S.min(axis=1)
+
+
+def clears_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
+    """(K,) True where the open gripper at X_OG stays `clearance_m` above the support
+    plane z = 0 of S when the object lies at X_SO."""
+    return support_height_m(X_OG, X_SO, gripper) >= clearance_m
 
 
 def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperGeometry, clearance_m: float) -> np.ndarray:
     """Backs each downward grasp off along its approach until the gripper clears the
     support: a flat object on a table is held by the lower end of the pads only."""
     X_OG = X_OG.copy()
-    corners = gripper.box_corners_G(gripper.max_width_m)
-    X_SG = X_SO[None] @ X_OG
-    z_S = np.einsum("kj,mj->km", X_SG[:, 2, :3], corners) + X_SG[:, 2, 3][:, None]
-    approach_down = -X_SG[:, 2, 2]  # > 0 when the approach points down
-    deficit = clearance_m + 1e-4 - z_S.min(axis=1)
+    approach_down = -(X_SO[None] @ X_OG)[:, 2, 2]  # > 0 when the approach points down
+    deficit = clearance_m + 1e-4 - support_height_m(X_OG, X_SO, gripper)
     lift = (deficit > 0) & (approach_down > 0.2)
     back_off = np.where(lift, deficit / np.maximum(approach_down, 0.2), 0.0)
     X_OG[:, :3, 3] -= X_OG[:, :3, 2] * back_off[:, None]
@@ -274,6 +282,11 @@ _DEFINITIVE_REASONS = np.array(
      "approach from below the table"],
     dtype=object,
 )
+
+
+def _count(reasons: dict[str, int], why: np.ndarray) -> None:
+    for r, n in zip(*np.unique(why.astype(str), return_counts=True)):
+        reasons[str(r)] = reasons.get(str(r), 0) + int(n)
 
 
 def _subsample(cloud: ObjectPointCloud, every: int) -> ObjectPointCloud | None:
@@ -297,17 +310,26 @@ def sample_antipodal_grasps(
     pool = rng.choice(len(P), size=min(config.num_seed_pool, len(P)), replace=False)
     # Closing axis against the seed normal; centre midway to the far side of the object
     # along that line (the outermost point within 3 mm of it).
-    closing = -N[pool]
-    rel = P[None, :, :] - P[pool][:, None, :]
-    along = np.einsum("smj,sj->sm", rel, closing)
-    off_sq = np.einsum("smj,smj->sm", rel, rel) - along**2
-    on_line = (off_sq < 0.003**2) & (along > 0)
-    depth = np.where(on_line, along, 0.0).max(axis=1)
     # The line's depth is a lower bound of the width the pads meet: seeds deeper than the
-    # open fingers cannot fit, so spend the candidates elsewhere.
-    fits = depth < gripper.max_width_m
+    # open fingers cannot fit, so spend the candidates elsewhere. Judged a block of the
+    # pool at a time, until enough seeds fit.
+    sq_P = np.einsum("mj,mj->m", P, P)
+    fits = np.zeros(len(pool), dtype=bool)
+    depth = np.zeros(len(pool))
+    for start in range(0, len(pool), 500):
+        block = pool[start : start + 500]
+        P_s, c_s = P[block], -N[block]
+        # (p - p_s) . c_s and |p - p_s|^2 for every point and seed, as matrix products.
+        along = c_s @ P.T - np.einsum("sj,sj->s", P_s, c_s)[:, None]
+        off_sq = sq_P[None, :] - 2.0 * (P_s @ P.T) + np.einsum("sj,sj->s", P_s, P_s)[:, None] - along**2
+        on_line = (off_sq < 0.003**2) & (along > 0)
+        depth[start : start + len(block)] = np.where(on_line, along, 0.0).max(axis=1)
+        fits[start : start + len(block)] = depth[start : start + len(block)] < gripper.max_width_m
+        if fits.sum() >= config.num_seed_points:
+            break
+    evaluated = start + len(block)  # the rest of the pool is neither judged nor counted
     seeds_idx = np.flatnonzero(fits)[: config.num_seed_points]
-    closing, depth = closing[seeds_idx], depth[seeds_idx]
+    closing, depth = -N[pool[seeds_idx]], depth[seeds_idx]
     centers = P[pool[seeds_idx]] + closing * (depth / 2)[:, None]
     # Approach directions perpendicular to the closing axis.
     helper = np.where(np.abs(closing[:, 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
@@ -327,7 +349,7 @@ def sample_antipodal_grasps(
         X = _lift_clear_of_support(X, X_SO, gripper, config.support_clearance_m)
     candidates: list[GraspCandidate] = []
     reasons: dict[str, int] = {}
-    pruned = int((~fits).sum())
+    pruned = int((~fits[:evaluated]).sum())
     if pruned:  # counted as the candidates they would have made
         reasons["wider than the fingers open"] = pruned * config.num_approach_angles * len(config.approach_offsets_m)
     # A coarse pass on a quarter of the points first: what is too wide or collides there
@@ -338,14 +360,12 @@ def sample_antipodal_grasps(
         if coarse is not None:
             ev_c = evaluate_grasps(chunk, coarse, gripper, config, X_SO)
             definitive = np.isin(ev_c.reason, _DEFINITIVE_REASONS)
-            for r in ev_c.reason[definitive]:
-                reasons[r] = reasons.get(r, 0) + 1
+            _count(reasons, ev_c.reason[definitive])
             chunk = chunk[~definitive]
             if not len(chunk):
                 continue
         ev = evaluate_grasps(chunk, cloud, gripper, config, X_SO)
-        for r in ev.reason[~ev.ok]:
-            reasons[r] = reasons.get(r, 0) + 1
+        _count(reasons, ev.reason[~ev.ok])
         for k in np.flatnonzero(ev.ok):
             candidates.append(
                 GraspCandidate(

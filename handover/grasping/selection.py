@@ -39,22 +39,28 @@ class SelectionConfig:
     seed: int = 0
 
 
-def _box_signed_distance(p: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Signed distance of points p (..., 3) to an axis-aligned box (negative inside)."""
+def _min_box_signed_distance(p: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """The smallest signed distance (negative inside) of points p (K, V, 3) to box k
+    (centre (K, 1, 3), half-extents (3,)), over each k's V points: (K,)."""
     q = np.abs(p - center) - half
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(np.max(q, axis=-1), 0.0)
-    return outside + inside
+    outside_sq = np.square(np.maximum(q, 0.0)).sum(axis=-1)  # 0 inside
+    nearest_outside = np.sqrt(outside_sq.min(axis=1))
+    deepest_inside = np.where(outside_sq == 0.0, q.max(axis=-1), np.inf).min(axis=1)
+    return np.where(np.isfinite(deepest_inside), deepest_inside, nearest_outside)
 
 
-def gripper_boxes_G(gripper: GripperGeometry, width_m: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(centre, half-extents) of the 2FG7's body and fingertips in the TCP frame G."""
-    hz = gripper.pad_half_z_m
+def gripper_boxes_G(gripper: GripperGeometry, widths_m: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centres (K, 3), half-extents (3,)) of the 2FG7's body and its two fingertips in
+    the TCP frame G, for K grasp widths (only the fingertips' centres depend on them)."""
+    widths_m = np.asarray(widths_m, float)
+    hz, t = gripper.pad_half_z_m, gripper.finger_thickness_m
     body_len = gripper.tcp_offset_m - hz
-    boxes = [(np.array([0.0, 0.0, -hz - body_len / 2]), np.array([gripper.body_half_x_m, gripper.body_half_y_m, body_len / 2]))]
-    t = gripper.finger_thickness_m
+    body = np.tile([0.0, 0.0, -hz - body_len / 2], (len(widths_m), 1))
+    boxes = [(body, np.array([gripper.body_half_x_m, gripper.body_half_y_m, body_len / 2]))]
     for sign in (1.0, -1.0):
-        boxes.append((np.array([sign * (width_m / 2 + t / 2), 0.0, 0.0]), np.array([t / 2, gripper.pad_half_y_m, hz])))
+        centres = np.zeros((len(widths_m), 3))
+        centres[:, 0] = sign * (widths_m / 2 + t / 2)
+        boxes.append((centres, np.array([t / 2, gripper.pad_half_y_m, hz])))
     return boxes
 
 
@@ -62,18 +68,16 @@ def gripper_hand_clearance(candidates: list[GraspCandidate], hand_vertices_O: np
     """Smallest distance (m, negative = overlap) from any hand vertex to the gripper."""
     if not candidates:
         return np.zeros(0)
-    X = np.stack([g.X_OG for g in candidates])
+    X = np.stack([g.X_OG for g in candidates]).astype(np.float32)
     R, c = X[:, :3, :3], X[:, :3, 3]
-    V = np.asarray(hand_vertices_O, float)
-    V_G = np.einsum("kji,kvj->kvi", R, V[None] - c[:, None])  # (K, V, 3)
-    clearance = np.full(len(candidates), np.inf)
-    widths = np.array([g.width_m for g in candidates])
-    for k_box in range(3):
-        centres = np.stack([gripper_boxes_G(gripper, w)[k_box][0] for w in widths])
-        halves = np.stack([gripper_boxes_G(gripper, w)[k_box][1] for w in widths])
-        d = _box_signed_distance(V_G, centres[:, None, :], halves[:, None, :]).min(axis=1)
+    V = np.asarray(hand_vertices_O, np.float32)
+    # The vertices in each grasp's frame G (K, V, 3): one matrix product for all grasps.
+    V_G = np.matmul(V[None] - c[:, None], R)
+    clearance = np.full(len(candidates), np.inf, np.float32)
+    for centres, half in gripper_boxes_G(gripper, np.array([g.width_m for g in candidates])):
+        d = _min_box_signed_distance(V_G, centres[:, None, :].astype(np.float32), half.astype(np.float32))
         clearance = np.minimum(clearance, d)
-    return clearance
+    return clearance.astype(float)
 
 
 def objective_terms(

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, GeometrySet, ProximityProperties, Sphere
+from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, ProximityProperties, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.planning import RobotDiagramBuilder
@@ -20,6 +20,7 @@ from pydrake.solvers import SnoptSolver, Solve
 from handover.modelgen import gripper_2fg7
 from handover.multibody import instance_collision_geometries
 from handover.paths import make_parser, models_dir
+from handover.planning.ur5e_ik import inverse_kinematics
 from handover.types import FingerMounting
 
 
@@ -29,12 +30,21 @@ SHOULDER_W_M = np.array([0.0, 0.0, 0.1625])
 MAX_TCP_REACH_M = 0.85 + gripper_2fg7.TCP_OFFSET_M + 0.02
 
 
+_RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
+# solve_ik meets the pose to 0.5 mm and 0.5 degrees: a solution that far from an exact one
+# may clear the world by this much more.
+IK_DISTANCE_SLACK_M = 0.002
+# solve_ik's pull towards its seed, per joint: the wrist joints move more freely.
+IK_SEED_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.2])
+
+
 @dataclass(frozen=True)
 class IkResult:
     q: np.ndarray | None
     success: bool
     position_error_m: float = math.inf
     reason: str = ""
+    branch: int | None = None  # the ur5e_ik branch, where the closed form gave the answer
 
 
 class ArmModel:
@@ -93,6 +103,7 @@ class ArmModel:
                 CollisionFilterDeclaration().ExcludeBetween(
                     GeometrySet(gripper_geometries), GeometrySet(plant.GetCollisionGeometriesForBody(held_body))))
         self.plant = plant
+        self._robot_shapes = self._collision_shapes(plant, builder.scene_graph())
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
@@ -103,6 +114,45 @@ class ArmModel:
         upper = plant.GetPositionUpperLimits().copy()
         self.q_lower, self.q_upper = lower, upper
         self.finger_open = np.zeros(2)
+        # The TCP on the flange (fixed): for the closed-form IK, which solves for the flange.
+        self.plant.SetPositions(self.plant_context, self.full_q(np.zeros(6)))
+        X_W_tool0 = self.tool0_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
+        self._X_tool0_tcp = np.linalg.inv(X_W_tool0) @ self.tcp_pose(np.zeros(6))
+
+    def _collision_shapes(self, plant, scene_graph) -> list[tuple]:
+        """(geometry id, "box" half-extents | "cylinder" (radius, half-length)) of the
+        robot's collision geometry, for distances to obstacles checked outside Drake."""
+        inspector = scene_graph.model_inspector()
+        shapes = []
+        for gid in instance_collision_geometries(plant, self.arm) + instance_collision_geometries(plant, self.gripper):
+            shape = inspector.GetShape(gid)
+            if isinstance(shape, Box):
+                shapes.append((gid, "box", np.array([shape.width(), shape.depth(), shape.height()]) / 2))
+            elif isinstance(shape, Cylinder):
+                shapes.append((gid, "cylinder", np.array([shape.radius(), shape.length() / 2])))
+            else:
+                raise NotImplementedError(f"distance to spheres for a robot {type(shape).__name__} (boxes and cylinders only)")
+        return shapes
+
+    def distance_to_spheres_m(self, q_arm: np.ndarray, spheres_W: np.ndarray) -> float:
+        """Smallest signed distance between the robot's geometry at q and spheres (N, 4):
+        centres and radii, in closed form (no model to rebuild for each new obstacle)."""
+        if spheres_W is None or not len(spheres_W):
+            return np.inf
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
+        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
+        centres, radii = np.asarray(spheres_W)[:, :3], np.asarray(spheres_W)[:, 3]
+        best = np.inf
+        for gid, kind, dims in self._robot_shapes:
+            X = query.GetPoseInWorld(gid)
+            p = (centres - X.translation()) @ X.rotation().matrix()  # centres in the geometry's frame
+            if kind == "box":
+                d = np.abs(p) - dims
+            else:
+                d = np.column_stack([np.hypot(p[:, 0], p[:, 1]) - dims[0], np.abs(p[:, 2]) - dims[1]])
+            signed = np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
+            best = min(best, float((signed - radii).min()))
+        return best
 
     def _filter_neighbouring_links(self, plant, scene_graph) -> None:
         """Links two joints apart sit a centimetre from each other by design (the base
@@ -160,10 +210,23 @@ class ArmModel:
         angle_tolerance_rad: float = math.radians(0.5),
         min_distance_m: float | None = 0.002,
     ) -> IkResult:
-        """Arm joints that put the TCP at X_WG, near q_seed, clear of the table."""
+        """Arm joints that put the TCP at X_WG, near q_seed, clear of the table (by
+        ``min_distance_m``; None: no collision check)."""
+        X = RigidTransform(np.asarray(X_WG))
+        if np.linalg.norm(X.translation() - SHOULDER_W_M) > MAX_TCP_REACH_M:
+            return IkResult(None, False, reason="out of the UR5e's reach")
+        # The exact solutions say at once when the numerical solve cannot succeed (which
+        # would take it its whole iteration limit): none exists, or each one collides.
+        exact = self.ik_solutions(X_WG)
+        if not exact:
+            return IkResult(None, False, reason="no exact IK solution (out of the UR5e's reach in that orientation)")
+        if min_distance_m is not None and not any(self.min_distance_m(q) >= min_distance_m - IK_DISTANCE_SLACK_M
+                                                  for q in exact.values()):
+            return IkResult(None, False, reason=f"every exact IK solution comes within {min_distance_m * 1000:.0f} mm of the "
+                                                 "table, the robot itself or an obstacle")
+        # SNOPT from the seed, within the tolerances.
         ik = InverseKinematics(self.plant, self.plant_context)
         q = ik.q()
-        X = RigidTransform(np.asarray(X_WG))
         tol = np.full(3, position_tolerance_m)
         ik.AddPositionConstraint(self.tcp_frame, np.zeros(3), self.plant.world_frame(), X.translation() - tol, X.translation() + tol)
         ik.AddOrientationConstraint(self.plant.world_frame(), X.rotation(), self.tcp_frame, RotationMatrix(), angle_tolerance_rad)
@@ -173,11 +236,9 @@ class ArmModel:
         # Fingers open and fixed; arm close to the seed (the shortest joint motion).
         prog.AddBoundingBoxConstraint(self.finger_open, self.finger_open, q[6:])
         seed = self.full_q(q_seed)
-        prog.AddQuadraticErrorCost(np.diag([1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0, 0]), seed, q)
-        # A pose out of reach is refused at once, and an infeasible solve gives up early:
-        # a good seed converges in a few dozen major iterations.
-        if np.linalg.norm(X.translation() - SHOULDER_W_M) > MAX_TCP_REACH_M:
-            return IkResult(None, False, reason="out of the UR5e's reach")
+        prog.AddQuadraticErrorCost(np.diag(np.concatenate([IK_SEED_WEIGHTS, [0.0, 0.0]])), seed, q)
+        # An infeasible solve gives up early: a good seed converges in a few dozen major
+        # iterations.
         prog.SetSolverOption(SnoptSolver().solver_id(), "Major iterations limit", 150)
         result = Solve(prog, seed)
         if not result.is_success():
@@ -185,6 +246,50 @@ class ArmModel:
         q_arm = result.GetSolution(q)[:6]
         err = float(np.linalg.norm(self.tcp_pose(q_arm)[:3, 3] - X.translation()))
         return IkResult(q_arm, True, err)
+
+    def ik_solutions(self, X_WG: np.ndarray) -> dict[int, np.ndarray]:
+        """Every arm configuration (up to 8, closed form, by ``ur5e_ik`` branch) that puts
+        the TCP exactly at X_WG, within the joint limits, whether or not it collides."""
+        # base_link (= world) is the DH base turned pi about z; tool0 is the DH flange.
+        T06 = _RZ_PI.T @ np.asarray(X_WG, float) @ np.linalg.inv(self._X_tool0_tcp)
+        lower, upper = self.q_lower[:6], self.q_upper[:6]
+        return {b: q for b, q in inverse_kinematics(T06).items() if np.all(q >= lower) and np.all(q <= upper)}
+
+    def branch(self, q_arm: np.ndarray) -> int | None:
+        """The ``ur5e_ik`` branch of configuration q (None at a singularity)."""
+        q_arm = np.asarray(q_arm, float)
+        for b, q in self.ik_solutions(self.tcp_pose(q_arm)).items():
+            if np.allclose(np.cos(q - q_arm), 1.0, atol=1e-6):
+                return b
+        return None
+
+    def solve_ik_nearest(self, X_WG: np.ndarray, q_seed: np.ndarray, min_distance_m: float | None = 0.002,
+                         branches=None, extra_spheres_W: np.ndarray | None = None) -> IkResult:
+        """The closed-form IK nearest the seed (in ``solve_ik``'s weighted joint distance,
+        each joint on its turn nearest the seed) of those that clear the world by
+        ``min_distance_m``: the global answer to the question ``solve_ik`` answers locally,
+        in a few milliseconds. ``branches``: only solutions on these ``ur5e_ik`` branches;
+        ``extra_spheres_W`` (N, 4): obstacles besides the model's (``distance_to_spheres_m``)."""
+        q_seed = np.asarray(q_seed, float)
+        best, best_cost, nearest_colliding = None, np.inf, None
+        for b, q in self.ik_solutions(X_WG).items():
+            if branches is not None and b not in branches:
+                continue
+            q = q_seed + (q - q_seed + np.pi) % (2 * np.pi) - np.pi
+            if np.any(q < self.q_lower[:6]) or np.any(q > self.q_upper[:6]):
+                q = (q + np.pi) % (2 * np.pi) - np.pi
+            cost = float(IK_SEED_WEIGHTS @ (q - q_seed) ** 2)
+            if cost >= best_cost:
+                continue
+            if min_distance_m is not None and min(self.min_distance_m(q), self.distance_to_spheres_m(q, extra_spheres_W)) < min_distance_m:
+                nearest_colliding = b
+                continue
+            best, best_cost, best_branch = q, cost, b
+        if best is None:
+            why = "no exact IK solution" if nearest_colliding is None else (
+                f"every exact IK solution comes within {min_distance_m * 1000:.0f} mm of the table, the robot itself or an obstacle")
+            return IkResult(None, False, reason=why + ("" if branches is None else " on the allowed arm branches"))
+        return IkResult(best, True, 0.0, branch=best_branch)
 
     def fold_clearance_m(self, q_arm: np.ndarray) -> float:
         """The distance (m) between wrist 1 and the gripper at q (filtered from

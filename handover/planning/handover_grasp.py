@@ -18,7 +18,7 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
-from handover.planning.pick import carry_torque_margin, grip_force_for_mass_n, gravity_torque_margin
+from handover.planning.pick import carry_torque_margins, grip_force_for_mass_n, gravity_torque_margin, gravity_torque_margins
 
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
@@ -41,7 +41,7 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
                               avoid_usage_region: bool = True, table_pose_key: tuple | None = None):
     """The object's grasp candidates off its usage region. They do not depend on the hand,
     so they are computed once per object, mounting and seed and reused.
-    ``table_pose_key`` (X_WO of the object lying on the table, flattened): the candidates
+    ``table_pose_key`` (``_pose_key`` of the object lying on the table): the candidates
     that pick it from there, as the same grasp picks it and hands it over (no regrasp);
     grasps low on a flat object are raised until the fingertips clear the table, holding
     it with the lower end of the pads."""
@@ -50,7 +50,7 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     # fewer on the table, which rules out those from below and the side), most rejected by
     # a coarse pass on a quarter of the points.
     config = GraspSearchConfig(avoid_usage_region=avoid_usage_region, num_seed_points=400, num_approach_angles=8, seed=seed)
-    X_SO = None if table_pose_key is None else np.array(table_pose_key, float).reshape(4, 4)
+    X_SO = None if table_pose_key is None else _support_pose(table_pose_key)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config, X_SO)
     return tuple(candidates), rejected
 
@@ -73,10 +73,9 @@ def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: Gr
     if n_unpickable:
         rejected[UNPICKABLE] = n_unpickable
     # The grasp must also hold the object against gravity's twist while it is lifted.
-    holds = np.array([gravity_torque_margin(g, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
-                      for g in candidates])
+    holds = gravity_torque_margins(candidates, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
     # ... and while the carry turns it, whichever way it turns.
-    holds &= np.array([carry_torque_margin(g, com, object_model.mass_kg, force) >= MIN_CARRY_TORQUE_MARGIN for g in candidates])
+    holds &= carry_torque_margins(candidates, com, object_model.mass_kg, force) >= MIN_CARRY_TORQUE_MARGIN
     # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
     holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
     n_twist = int((pickable & ~holds).sum())
@@ -91,14 +90,31 @@ def _pickable_candidates(object_model, mounting: FingerMounting, X_key: tuple, n
     """``table_pickable`` of the object's candidates at one table pose: it depends on
     neither the hand nor the request, so every imagined hand and request reuses it."""
     candidates, _ = handover_grasp_candidates(object_model, mounting, num_points, seed, avoid_usage_region, X_key)
-    mask, why_not = table_pickable(candidates, object_model, np.array(X_key).reshape(4, 4), GripperGeometry.for_mounting(mounting))
+    mask, why_not = table_pickable(candidates, object_model, _support_pose(X_key), GripperGeometry.for_mounting(mounting))
     mask.setflags(write=False)
     return mask, why_not
 
 
-def _pose_key(X: np.ndarray) -> tuple:
-    """A table pose as a cache key (rounded: the same pose computed twice hits it)."""
-    return tuple(np.round(np.asarray(X, float), 6).ravel().tolist())
+def _pose_key(X_WO_table: np.ndarray) -> tuple:
+    """The cache key of an object's pose on the table: the table's plane in the object's
+    frame (the world's up axis in O, and O's height), rounded so the same pose computed
+    twice hits it. Every table check (approach from below, fingertips clear of the
+    table, gravity's twist) depends on nothing else: the object's yaw and where it lies
+    on the table leave its candidates unchanged, so they are computed once per object."""
+    X = np.asarray(X_WO_table, float)
+    return tuple(np.round(np.concatenate([X[2, :3], X[2, 3:4]]), 6).tolist())
+
+
+def _support_pose(key: tuple) -> np.ndarray:
+    """A pose of the object on the table with the key's plane (one of the yaws and
+    places that share it; the world's z row is all the table checks read)."""
+    from pydrake.math import RotationMatrix
+
+    up_O, height = np.asarray(key[:3], float), float(key[3])
+    X = np.eye(4)
+    X[:3, :3] = RotationMatrix.MakeFromOneVector(up_O, 2).matrix().T  # row 2 = up_O
+    X[2, 3] = height
+    return X
 
 
 @lru_cache(maxsize=64)
@@ -153,10 +169,40 @@ def hand_obstacles(hand_vertices_W: np.ndarray | None, forearm_W) -> dict:
     }
 
 
-def reach_check_arm(mounting, real_hand_vertices_W: np.ndarray | None, forearm_W) -> ArmModel:
-    """The UR5e with the receiving hand and forearm as obstacles, for the IK checks at the
-    handover and the pick."""
-    return ArmModel(mounting, **hand_obstacles(real_hand_vertices_W, forearm_W))
+@lru_cache(maxsize=4)
+def _robot_on_table(mounting: FingerMounting) -> ArmModel:
+    """The UR5e, its gripper and the table, built once per mounting: the reach checks add
+    the receiving hand as spheres checked in closed form, not as geometry to rebuild."""
+    return ArmModel(mounting)
+
+
+def capsule_spheres(a: np.ndarray, b: np.ndarray, radius_m: float, sagitta_m: float = 1e-4) -> np.ndarray:
+    """Spheres (N, 4) along a capsule, close enough that their union's surface lies within
+    ``sagitta_m`` of the capsule's."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    spacing = 2.0 * np.sqrt(radius_m**2 - (radius_m - sagitta_m) ** 2)
+    n = int(np.ceil(np.linalg.norm(b - a) / spacing)) + 1
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return np.column_stack([a + s * (b - a), np.full(n, radius_m)])
+
+
+@dataclass(frozen=True)
+class ReachCheck:
+    """The arm model of the reach checks and the receiving hand's and forearm's spheres."""
+
+    arm: ArmModel
+    obstacle_spheres_W: np.ndarray  # (N, 4)
+
+
+def reach_check(mounting, real_hand_vertices_W: np.ndarray | None, forearm_W) -> ReachCheck:
+    """The UR5e on its table with the receiving hand (``hand_obstacle_spheres``) and forearm
+    (a capsule of spheres) as obstacles, for the IK checks at the handover and the pick."""
+    spheres = [np.zeros((0, 4))]
+    if real_hand_vertices_W is not None:
+        spheres.append(hand_obstacle_spheres(real_hand_vertices_W))
+    if forearm_W is not None:
+        spheres.append(capsule_spheres(forearm_W[0], forearm_W[1], FOREARM_RADIUS_M))
+    return ReachCheck(_robot_on_table(FingerMounting(mounting)), np.concatenate(spheres))
 
 
 def select_handover_grasp(
@@ -174,10 +220,10 @@ def select_handover_grasp(
     seed: int = 0,
     selection: SelectionConfig = SelectionConfig(),
     avoid_usage_region: bool = True,
-    arm: ArmModel | None = None,
+    reach: ReachCheck | None = None,
 ) -> HandoverGraspResult:
-    """``arm``: the reach checks' collision model (``reach_check_arm``), when the caller
-    already has one for this hand; else it is built here."""
+    """``reach``: the reach checks' obstacles (``reach_check``), when the caller already
+    has them for this hand; else they are made here."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
     table_key = _pose_key(X_WO_table)
@@ -191,12 +237,17 @@ def select_handover_grasp(
                                              avoid_usage_region)
     rejected.update(why_not)
     pickable_candidates = [g for g, ok in zip(candidates, pickable) if ok]
+    t_table = time.perf_counter() - t0 - t_candidates
     feasible = None
     if check_reach:
-        arm = arm if arm is not None else reach_check_arm(mounting, real_hand_vertices_W, forearm_W)
+        reach = reach if reach is not None else reach_check(mounting, real_hand_vertices_W, forearm_W)
+        arm, obstacles = reach.arm, reach.obstacle_spheres_W
         q_seed = np.asarray(q_seed if q_seed is not None else [0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
 
         mesh_vertices = np.asarray(object_model.mesh.vertices)
+        seed_branch = arm.branch(q_seed)
+        if seed_branch is None:
+            raise ValueError(f"the IK seed {np.round(q_seed, 3).tolist()} is at a singularity of the UR5e; give one off it")
 
         def feasible(g: GraspCandidate):
             placement = place_handover(imagined.frame_O, real_hand, g.X_OG)
@@ -206,11 +257,19 @@ def select_handover_grasp(
             lowest = float((mesh_vertices @ placement.X_WO[:3, :3].T + placement.X_WO[:3, 3])[:, 2].min())
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
-            handover = arm.solve_ik(placement.X_WG, arm.seed_towards(q_seed, placement.X_WG[:3, 3]), min_distance_m=0.005)
+            # Closed-form IK on the seed's arm branch, a few milliseconds a check (the
+            # numerical solve takes tens, and fails slowly). The branch is the one a local
+            # solver from the seed keeps to, and both poses on it let the carry between
+            # them run without a swing through a singularity (a wrist flip folds wrist 1
+            # onto the gripper).
+            seed_h = arm.seed_towards(q_seed, placement.X_WG[:3, 3])
+            handover = arm.solve_ik_nearest(placement.X_WG, seed_h, min_distance_m=0.005, branches=(seed_branch,),
+                                            extra_spheres_W=obstacles)
             if not handover.success:
                 return False, "no collision-free IK at the handover pose", {}
             X_pick = X_WO_table @ g.X_OG
-            pick = arm.solve_ik(X_pick, arm.seed_towards(q_seed, X_pick[:3, 3]), min_distance_m=0.002)
+            pick = arm.solve_ik_nearest(X_pick, arm.seed_towards(q_seed, X_pick[:3, 3]), min_distance_m=0.002,
+                                        branches=(seed_branch,), extra_spheres_W=obstacles)
             if not pick.success:
                 return False, "pick from the table unreachable", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
@@ -231,7 +290,8 @@ def select_handover_grasp(
         result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1
     placement = place_handover(imagined.frame_O, real_hand, result.grasp.X_OG) if result.feasible else None
-    timings = {"candidates_s": t_candidates, "selection_s": t_select, **result.timings_s, "total_s": time.perf_counter() - t0}
+    timings = {"candidates_s": t_candidates, "table_checks_s": t_table, "selection_s": t_select, **result.timings_s,
+               "total_s": time.perf_counter() - t0}
     # The selection carries the whole stage's time, so whoever holds only it (the
     # selection system's output) still sees it.
     return HandoverGraspResult(
@@ -253,12 +313,13 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
     t0 = time.perf_counter()
-    arm = reach_check_arm(mounting, real_hand_vertices_W, forearm_W) if check_reach else None  # one for every hand
-    total, first, tried = time.perf_counter() - t0, None, 0
+    reach = reach_check(mounting, real_hand_vertices_W, forearm_W) if check_reach else None  # one for every hand
+    t_reach = time.perf_counter() - t0
+    total, first, tried = t_reach, None, 0
     for imagined in hands:
         result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
                                        real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
-                                       check_reach=check_reach, arm=arm, **selection_kwargs)
+                                       check_reach=check_reach, reach=reach, **selection_kwargs)
         total += result.timings_s.get("total_s", 0.0)
         tried += 1
         first = first or (result, imagined)
@@ -266,5 +327,5 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
             break
     else:
         result, imagined = first
-    timings = {**result.timings_s, "total_s": total, "hands_tried": float(tried)}
+    timings = {"reach_model_s": t_reach, **result.timings_s, "total_s": total, "hands_tried": float(tried)}
     return dataclasses.replace(result, selection=dataclasses.replace(result.selection, timings_s=timings), timings_s=timings), imagined

@@ -84,11 +84,19 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
     (uniform-pressure disks); the object's weight twists it by m g times the lever of
     its centre of mass about the grasp axis.
     """
-    X_WG = X_WO @ g.X_OG
-    com_W = X_WO[:3, :3] @ com_O + X_WO[:3, 3]
-    weight = np.array([0.0, 0.0, -GRAVITY_M_S2 * mass_kg])
-    torque = abs(float(np.cross(com_W - X_WG[:3, 3], weight) @ X_WG[:3, 0]))
-    return twist_capacity_nm(grip_force_n, g.contact_patch_radius_m) / max(torque, 1e-9)
+    return float(gravity_torque_margins([g], X_WO, com_O, mass_kg, grip_force_n)[0])
+
+
+def gravity_torque_margins(candidates, X_WO: np.ndarray, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> np.ndarray:
+    """``gravity_torque_margin`` of each grasp, (K,)."""
+    X_WO = np.asarray(X_WO, float)
+    X_OG = np.stack([g.X_OG for g in candidates])
+    p_OG, x_OG = X_OG[:, :3, 3], X_OG[:, :3, 0]
+    # In O, gravity is the world's -z turned into the object's frame (rotation-invariant).
+    weight_O = X_WO[2, :3] * (-GRAVITY_M_S2 * mass_kg)
+    torque = np.abs(np.einsum("kj,kj->k", np.cross(np.asarray(com_O, float) - p_OG, weight_O), x_OG))
+    capacity = twist_capacity_nm(grip_force_n, np.array([g.contact_patch_radius_m for g in candidates]))
+    return capacity / np.maximum(torque, 1e-9)
 
 
 # The simulated pads are stiff (a thin rubber face on aluminium): on a curved or split
@@ -106,10 +114,16 @@ def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, gr
     carry turns the object from its table pose to the handover pose by a path the
     trajectory optimiser chooses, so every orientation is allowed for. (Checking only
     the orientations between the two poses let grasps through that crept 2-7 cm.)"""
-    axis, r = g.X_OG[:3, 0], np.asarray(com_O, float) - g.X_OG[:3, 3]
-    lever = float(np.linalg.norm(r - axis * (r @ axis)))
-    capacity = twist_capacity_nm(grip_force_n, min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
-    return capacity / max(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
+    return float(carry_torque_margins([g], com_O, mass_kg, grip_force_n)[0])
+
+
+def carry_torque_margins(candidates, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> np.ndarray:
+    """``carry_torque_margin`` of each grasp, (K,)."""
+    X_OG = np.stack([g.X_OG for g in candidates])
+    axis, r = X_OG[:, :3, 0], np.asarray(com_O, float) - X_OG[:, :3, 3]
+    lever = np.linalg.norm(r - axis * np.einsum("kj,kj->k", r, axis)[:, None], axis=1)
+    patch = np.minimum([g.contact_patch_radius_m for g in candidates], CARRY_PATCH_RADIUS_CAP_M)
+    return twist_capacity_nm(grip_force_n, patch) / np.maximum(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
 
 
 def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, torque_margin: float) -> float:
@@ -164,7 +178,7 @@ def plan_table_pick(
         )
     com_O = np.asarray(object_model.com_O_m)
     object_height_m = float(object_model.extents_m[2])
-    margins = [gravity_torque_margin(g, X_WO, com_O, object_model.mass_kg, grip_force_n) for g in candidates]
+    margins = gravity_torque_margins(candidates, X_WO, com_O, object_model.mass_kg, grip_force_n)
     holding = [(g, m) for g, m in zip(candidates, margins) if m >= min_torque_margin]
     if not holding:
         raise NoFeasibleGrasp(

@@ -91,3 +91,24 @@ def test_a_bottle_held_by_its_neck_is_refused_for_stability_with_the_reason():
     real = sample_receiving_hand(3, side="left", beta=np.zeros(10))
     sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
     assert not sel.feasible and "no feasible grasp" in sel.reason and "(stability)" in sel.reason
+
+
+def test_grasps_command_reports_each_object_and_hand_and_the_stage_time(capsys):
+    import json
+
+    from handover.cli import main as cli_main
+
+    assert cli_main(["grasps", "--object", "cup,can", "--hand", "both", "--imagery", "prior", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["summary"]["cases"] == 4 and [r["hand"] for r in out["results"]] == ["left", "right"] * 2
+    # The can (66 mm) only fits the outward fingers; the cup's handle the inward ones.
+    assert out["summary"]["mounting"] == {"cup": "inward", "can": "outward"}
+    gripper = {m: GripperGeometry.for_mounting(m) for m in ("inward", "outward")}
+    for r in out["results"]:
+        assert r["timings_s"]["grasp_stage_s"] >= r["timings_s"]["total_s"] > 0.0
+        if r["feasible"]:
+            g = gripper[r["mounting"]]
+            assert g.min_width_m <= r["grasp"]["width_m"] <= g.max_width_m and r["clearance_to_hand_m"] >= 0.02
+        else:
+            assert r["reason"].startswith("no feasible grasp")
+    assert out["summary"]["feasible"] >= 1
