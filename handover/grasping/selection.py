@@ -17,6 +17,8 @@ reachable pick from the table), tried in objective order.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -119,8 +121,7 @@ def select_grasp(
     if not candidates:
         why = ", ".join(f"{r} ({n})" for r, n in sorted(rejected.items(), key=lambda kv: -kv[1])[:3]) or "no candidates"
         return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected)
-    clearance = gripper_hand_clearance(candidates, hand.vertices_O_m, gripper)
-    terms = objective_terms(candidates, hand, object_size_m, config, clearance)
+    terms = objective_terms(candidates, hand, object_size_m, config, np.full(len(candidates), np.nan))
     if config.strategy == "objective":
         order = np.argsort([t.objective for t in terms])
     elif config.strategy == "quality":
@@ -130,12 +131,30 @@ def select_grasp(
     else:
         raise ValueError(f"SelectionConfig.strategy must be 'objective', 'quality' or 'random', got {config.strategy!r}")
     min_clearance = -np.inf if config.strategy == "quality" else config.min_clearance_m
-    clear = [i for i in order if terms[i].clearance_to_hand_m >= min_clearance]
-    n_close = len(candidates) - len(clear)
-    if n_close:
-        rejected[f"closer than {config.min_clearance_m * 100:.0f} cm to the hand"] = n_close
+    close = [0]
+
+    def clear_in_order():
+        """The grasps clear of the hand, in order: their clearance is judged a block at a
+        time and only as far as the selection looks (each costs a pass over the hand's
+        vertices, and the first block nearly always holds the grasp chosen)."""
+        for start in range(0, len(order), 64):
+            block = order[start : start + 64]
+            for i, c in zip(block, gripper_hand_clearance([candidates[i] for i in block], hand.vertices_O_m, gripper)):
+                terms[i] = dataclasses.replace(terms[i], clearance_to_hand_m=float(c))
+                if c >= min_clearance:
+                    yield i
+                else:
+                    close[0] += 1
+
+    def note_close():  # the grasps judged too close (not those never judged)
+        if close[0]:
+            rejected[f"closer than {config.min_clearance_m * 100:.0f} cm to the hand"] = close[0]
+
+    clear = clear_in_order()
+    first = next(clear, None)
     t_objective = time.perf_counter() - t0
-    if not clear:
+    if first is None:  # every grasp judged, none clear
+        note_close()
         best = max(t.clearance_to_hand_m for t in terms)
         return GraspSelection(
             False, num_candidates=len(candidates), rejected=rejected,
@@ -144,23 +163,28 @@ def select_grasp(
             timings_s={"objective_s": t_objective},
         )
     if feasible is None:
-        i = clear[0]
-        return GraspSelection(True, candidates[i], terms[i], len(candidates), rejected=rejected, timings_s={"objective_s": t_objective})
+        note_close()
+        return GraspSelection(True, candidates[first], terms[first], len(candidates), rejected=rejected,
+                              timings_s={"objective_s": t_objective})
     t1 = time.perf_counter()
     reasons: dict[str, int] = {}
-    for i in clear[: config.max_feasibility_checks]:
+    checked = 0
+    for i in itertools.islice(itertools.chain([first], clear), config.max_feasibility_checks):
+        checked += 1
         ok, why, extras = feasible(candidates[i])
         if ok:
+            note_close()
             return GraspSelection(
                 True, candidates[i], terms[i], len(candidates), rejected=rejected,
                 q_handover_rad=extras.get("q_handover_rad"), q_pick_rad=extras.get("q_pick_rad"),
                 timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
             )
         reasons[why] = reasons.get(why, 0) + 1
+    note_close()
     rejected.update(reasons)
     why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
     return GraspSelection(
         False, num_candidates=len(candidates), rejected=rejected,
-        reason=f"no feasible grasp: the {min(len(clear), config.max_feasibility_checks)} best grasps clear of the hand fail (reach): {why}",
+        reason=f"no feasible grasp: the {checked} best grasps clear of the hand fail (reach): {why}",
         timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
     )
