@@ -83,18 +83,20 @@ def gripper_hand_clearance(candidates: list[GraspCandidate], hand_vertices_O: np
 
 
 def objective_terms(
-    candidates: list[GraspCandidate], hand: ImaginedHand, object_size_m: float, config: SelectionConfig, clearance: np.ndarray
+    candidates: list[GraspCandidate], hand: ImaginedHand, object_size_m: float, config: SelectionConfig
 ) -> list[GraspObjectiveTerms]:
+    """The objective's terms of each grasp; the clearance to the hand is NaN until judged
+    (``gripper_hand_clearance``)."""
     v_h = np.asarray(hand.frame_O.direction, float)
     v_h = v_h / np.linalg.norm(v_h)
     p_h = np.asarray(hand.frame_O.center_m, float)
     terms = []
-    for g, clear in zip(candidates, clearance):
+    for g in candidates:
         v_g = g.X_OG[:3, 2]
         cos = float(v_g @ v_h / np.linalg.norm(v_g))
         dist = float(np.linalg.norm(g.X_OG[:3, 3] - p_h))
         f = cos - config.distance_weight * dist / object_size_m
-        terms.append(GraspObjectiveTerms(cos_approach_hand=cos, centre_distance_m=dist, objective=f, clearance_to_hand_m=float(clear)))
+        terms.append(GraspObjectiveTerms(cos_approach_hand=cos, centre_distance_m=dist, objective=f, clearance_to_hand_m=float("nan")))
     return terms
 
 
@@ -121,7 +123,7 @@ def select_grasp(
     if not candidates:
         why = ", ".join(f"{r} ({n})" for r, n in sorted(rejected.items(), key=lambda kv: -kv[1])[:3]) or "no candidates"
         return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected)
-    terms = objective_terms(candidates, hand, object_size_m, config, np.full(len(candidates), np.nan))
+    terms = objective_terms(candidates, hand, object_size_m, config)
     if config.strategy == "objective":
         order = np.argsort([t.objective for t in terms])
     elif config.strategy == "quality":

@@ -264,20 +264,27 @@ def write(models_dir: Path) -> list[Path]:
     return written
 
 
+# The DH base frame in base_link: turned pi about z (as Universal Robots' URDFs have it).
+X_BASE_LINK_DH = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def dh_link_transform(i: int, q: float) -> np.ndarray:
+    """Standard DH: frame i+1 in frame i, Rz(q) Tz(d) Tx(a) Rx(alpha), for joint i (0-based)."""
+    ct, st = math.cos(q), math.sin(q)
+    ca, sa = math.cos(DH_ALPHA_RAD[i]), math.sin(DH_ALPHA_RAD[i])
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, DH_A_M[i] * ct],
+            [st, ct * ca, -ct * sa, DH_A_M[i] * st],
+            [0, sa, ca, DH_D_M[i]],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
 def dh_forward_kinematics(q: np.ndarray) -> np.ndarray:
     """X_{base_link, tool0} from the standard DH table (4x4), for checking the URDF."""
-    X = np.eye(4)
-    X[:3, :3] = np.array([[-1, 0, 0], [0, -1, 0], [0, 0, 1]])  # base_link -> DH base
+    X = X_BASE_LINK_DH.copy()
     for i in range(6):
-        ct, st = math.cos(q[i]), math.sin(q[i])
-        ca, sa = math.cos(DH_ALPHA_RAD[i]), math.sin(DH_ALPHA_RAD[i])
-        A = np.array(
-            [
-                [ct, -st * ca, st * sa, DH_A_M[i] * ct],
-                [st, ct * ca, -ct * sa, DH_A_M[i] * st],
-                [0, sa, ca, DH_D_M[i]],
-                [0, 0, 0, 1],
-            ]
-        )
-        X = X @ A
+        X = X @ dh_link_transform(i, float(q[i]))
     return X

@@ -18,6 +18,7 @@ from pydrake.planning import RobotDiagramBuilder
 from pydrake.solvers import SnoptSolver, Solve
 
 from handover.modelgen import gripper_2fg7
+from handover.modelgen.ur5e import X_BASE_LINK_DH
 from handover.multibody import instance_collision_geometries
 from handover.paths import make_parser, models_dir
 from handover.planning.ur5e_ik import inverse_kinematics
@@ -30,12 +31,16 @@ SHOULDER_W_M = np.array([0.0, 0.0, 0.1625])
 MAX_TCP_REACH_M = 0.85 + gripper_2fg7.TCP_OFFSET_M + 0.02
 
 
-_RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
 # solve_ik meets the pose to 0.5 mm and 0.5 degrees: a solution that far from an exact one
 # may clear the world by this much more.
 IK_DISTANCE_SLACK_M = 0.002
 # solve_ik's pull towards its seed, per joint: the wrist joints move more freely.
 IK_SEED_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.2])
+
+
+def _nearest_turn(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """The same joint angles as q, each on its turn nearest q_ref's."""
+    return q_ref + (np.asarray(q) - q_ref + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)
@@ -220,8 +225,10 @@ class ArmModel:
         exact = self.ik_solutions(X_WG)
         if not exact:
             return IkResult(None, False, reason="no exact IK solution (out of the UR5e's reach in that orientation)")
+        # Nearest the seed first: that one usually clears, and the check stops there.
+        nearest_first = sorted(exact.values(), key=lambda q: float(IK_SEED_WEIGHTS @ (_nearest_turn(q, q_seed) - q_seed) ** 2))
         if min_distance_m is not None and not any(self.min_distance_m(q) >= min_distance_m - IK_DISTANCE_SLACK_M
-                                                  for q in exact.values()):
+                                                  for q in nearest_first):
             return IkResult(None, False, reason=f"every exact IK solution comes within {min_distance_m * 1000:.0f} mm of the "
                                                  "table, the robot itself or an obstacle")
         # SNOPT from the seed, within the tolerances.
@@ -250,8 +257,8 @@ class ArmModel:
     def ik_solutions(self, X_WG: np.ndarray) -> dict[int, np.ndarray]:
         """Every arm configuration (up to 8, closed form, by ``ur5e_ik`` branch) that puts
         the TCP exactly at X_WG, within the joint limits, whether or not it collides."""
-        # base_link (= world) is the DH base turned pi about z; tool0 is the DH flange.
-        T06 = _RZ_PI.T @ np.asarray(X_WG, float) @ np.linalg.inv(self._X_tool0_tcp)
+        # base_link is the world; tool0 is the DH flange.
+        T06 = X_BASE_LINK_DH.T @ np.asarray(X_WG, float) @ np.linalg.inv(self._X_tool0_tcp)
         lower, upper = self.q_lower[:6], self.q_upper[:6]
         return {b: q for b, q in inverse_kinematics(T06).items() if np.all(q >= lower) and np.all(q <= upper)}
 
@@ -275,9 +282,9 @@ class ArmModel:
         for b, q in self.ik_solutions(X_WG).items():
             if branches is not None and b not in branches:
                 continue
-            q = q_seed + (q - q_seed + np.pi) % (2 * np.pi) - np.pi
+            q = _nearest_turn(q, q_seed)
             if np.any(q < self.q_lower[:6]) or np.any(q > self.q_upper[:6]):
-                q = (q + np.pi) % (2 * np.pi) - np.pi
+                q = _nearest_turn(q, 0.0)
             cost = float(IK_SEED_WEIGHTS @ (q - q_seed) ** 2)
             if cost >= best_cost:
                 continue

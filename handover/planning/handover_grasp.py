@@ -13,6 +13,7 @@ from functools import lru_cache
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
 from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support, sample_antipodal_grasps
 from handover.grasping.matching import place_handover
@@ -108,8 +109,6 @@ def _pose_key(X_WO_table: np.ndarray) -> tuple:
 def _support_pose(key: tuple) -> np.ndarray:
     """A pose of the object on the table with the key's plane (one of the yaws and
     places that share it; the world's z row is all the table checks read)."""
-    from pydrake.math import RotationMatrix
-
     up_O, height = np.asarray(key[:3], float), float(key[3])
     X = np.eye(4)
     X[:3, :3] = RotationMatrix.MakeFromOneVector(up_O, 2).matrix().T  # row 2 = up_O

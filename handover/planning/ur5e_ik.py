@@ -15,15 +15,10 @@ import math
 
 import numpy as np
 
-from handover.modelgen.ur5e import DH_A_M, DH_ALPHA_RAD, DH_D_M
+from handover.modelgen.ur5e import DH_A_M, DH_D_M
+from handover.modelgen.ur5e import dh_link_transform as _dh
 
-_A, _D, _ALPHA = np.asarray(DH_A_M), np.asarray(DH_D_M), np.asarray(DH_ALPHA_RAD)
-
-
-def _dh(i: int, q: float) -> np.ndarray:
-    c, s = math.cos(q), math.sin(q)
-    ca, sa = math.cos(_ALPHA[i]), math.sin(_ALPHA[i])
-    return np.array([[c, -s * ca, s * sa, _A[i] * c], [s, c * ca, -c * sa, _A[i] * s], [0.0, sa, ca, _D[i]], [0.0, 0.0, 0.0, 1.0]])
+_A, _D = np.asarray(DH_A_M), np.asarray(DH_D_M)
 
 
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
