@@ -103,16 +103,35 @@ def finger_targets(grip: ReceiverGrip, t_s: float, touched_at_s: float | None, o
 
 
 def arm_offset(t_s: float, touched_at_s: float | None, meet_W: np.ndarray, meet_s: float,
-               held_since_s: float | None, take_W: np.ndarray, take_after_s: float, take_duration_s: float) -> np.ndarray:
+               held_since_s: float | None, take_W: np.ndarray, take_after_s: float, take_duration_s: float,
+               hold_W: np.ndarray | None = None, hold_since_s: float | None = None, ease_s: float = 0.15) -> np.ndarray:
     """Where the person's arm has moved the hand (world, m): to meet the object over
-    ``meet_s`` from the touch, then, ``take_after_s`` into the hold, by ``take_W`` over
-    ``take_duration_s`` (taking it)."""
+    ``meet_s`` from the touch; from ``hold_since_s`` (the hand holding the object, the
+    meeting done) easing over ``ease_s`` to ``hold_W`` (where the hand then was, pressing
+    on lightly: see ``hold_offset``); and, ``take_after_s`` into the hold, by ``take_W``
+    over ``take_duration_s`` (taking it)."""
     offset = np.zeros(3)
     if touched_at_s is not None:
         offset = offset + np.asarray(meet_W, float) * smoothstep((t_s - touched_at_s) / meet_s)
+    if hold_since_s is not None and hold_W is not None and np.all(np.isfinite(hold_W)):
+        offset = offset + (np.asarray(hold_W, float) - offset) * smoothstep((t_s - hold_since_s) / ease_s)
     if held_since_s is not None:
         offset = offset + np.asarray(take_W, float) * smoothstep((t_s - held_since_s - take_after_s) / take_duration_s)
     return offset
+
+
+HOLD_PRESS_M = 0.002  # held, the arm presses on this far past where the hand is (6 N at 3 kN/m)
+
+
+def hold_offset(arm_now_W: np.ndarray, meet_W: np.ndarray, press_m: float = HOLD_PRESS_M) -> np.ndarray:
+    """The arm's target once the hand holds the object and has met it: where the hand is
+    now, pressing on lightly along the way it met the object. A person stops pushing once their fingers
+    have closed on what they take: the meeting press (``MEET_PRESS_M`` past the contact,
+    20-30 N through the arm's stiffness) kept on would shove the object out of the fingers
+    the moment the gripper lets go of it."""
+    meet = np.asarray(meet_W, float)
+    norm = float(np.linalg.norm(meet))
+    return np.asarray(arm_now_W, float) + (press_m * meet / norm if norm > 1e-6 else 0.0)
 
 
 def is_holding(palm_touching: bool, digits_touching: set[str] | None = None) -> bool:

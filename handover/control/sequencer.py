@@ -319,6 +319,11 @@ class HandoverSequence:
             w = np.asarray(x.wrench, float)[:3]
             if not np.all(np.isfinite(w)):
                 self._fail(t, "the flange force reading is not available, so the receiver's grip cannot be sensed")
+            elif x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
+                # The fingers closed on nothing: the object has left the gripper (drawn out
+                # by the receiver, or dropped). Nothing is left to hand over: open, retreat.
+                o.gripper_width_m = self.open_width_m
+                self._enter(Stage.RELEASING, t)
             elif m.wrench_base is None and (np.max(np.abs(x.v)) > self.cfg.settled_speed_rad_s or tau < 0.05):
                 m.wrench_samples = []  # the arm still settles: its own dynamics load the sensor
                 m.t_settled = None

@@ -356,7 +356,7 @@ def _apply_arm_driver(builder: DiagramBuilder, plant: MultibodyPlant, arm, scena
 
 def _apply_gripper_driver(builder: DiagramBuilder, plant: MultibodyPlant, gripper, scenario: Scenario) -> None:
     controller = builder.AddNamedSystem(
-        "gripper.controller", TwoFG7SimController(gripper_2fg7.mounting_geometry(scenario.mounting))
+        "gripper.controller", TwoFG7SimController(gripper_2fg7.mounting_geometry(scenario.mounting), period_s=scenario.time_step_s)
     )
     builder.Connect(plant.get_state_output_port(gripper), controller.GetInputPort("finger_state"))
     builder.Connect(controller.GetOutputPort("generalized_force"), plant.get_actuation_input_port(gripper))

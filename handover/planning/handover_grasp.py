@@ -20,12 +20,17 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import matching_transform, place_handover
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
-from handover.planning.pick import carry_torque_margins, grip_force_for_mass_n, gravity_torque_margin, gravity_torque_margins
+from handover.planning.pick import (
+    CARRY_PATCH_RADIUS_CAP_M,
+    grip_force_for_mass_n,
+    gravity_torque_margin,
+    gravity_torque_margins,
+)
 
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
-MIN_CARRY_TORQUE_MARGIN = 1.5  # in any orientation, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
+MIN_CARRY_TORQUE_MARGIN = 1.5  # along the carry, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
 from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 
@@ -75,8 +80,11 @@ def table_pickable(candidates, object_model, X_WO_table: np.ndarray, gripper: Gr
         rejected[UNPICKABLE] = n_unpickable
     # The grasp must also hold the object against gravity's twist while it is lifted.
     holds = gravity_torque_margins(candidates, X_WO_table, com, object_model.mass_kg, force) >= MIN_TORQUE_MARGIN
-    # ... and while the carry turns it, whichever way it turns.
-    holds &= carry_torque_margins(candidates, com, object_model.mass_kg, force) >= MIN_CARRY_TORQUE_MARGIN
+    # ... and while the carry turns it: the carry keeps to the tilts that hold
+    # (pick.carry_tilt_limit), so they must include the table pose (and, per hand, the
+    # handover pose). Patches counted at most pick.CARRY_PATCH_RADIUS_CAP_M, as measured.
+    holds &= gravity_torque_margins(candidates, X_WO_table, com, object_model.mass_kg, force,
+                                    patch_cap_m=CARRY_PATCH_RADIUS_CAP_M) >= MIN_CARRY_TORQUE_MARGIN
     # Pads resting on a sliver of the object (an edge, the rim of a cap) slide off.
     holds &= np.array([g.contact_patch_radius_m >= MIN_PATCH_RADIUS_M for g in candidates])
     n_twist = int((pickable & ~holds).sum())
@@ -200,6 +208,24 @@ class ReachCheck:
     arm: ArmModel
     obstacle_spheres_W: np.ndarray  # (N, 4)
     pick_ik: dict = field(default_factory=dict)
+    pre_ik: dict = field(default_factory=dict)
+
+    def pre_grasp_ik(self, X_pick: np.ndarray, q_pick: np.ndarray):
+        """The pre-grasp (``PREGRASP_DISTANCE_M`` back along the approach) on the pick's
+        arm branch and nearest it, as the planner goes there first (memoised)."""
+        key = X_pick.tobytes()
+        if key not in self.pre_ik:
+            X_pre = np.array(X_pick, float)
+            X_pre[:3, 3] -= X_pre[:3, 2] * PREGRASP_DISTANCE_M
+            branch = self.arm.branch(q_pick)
+            self.pre_ik[key] = self.arm.solve_ik_nearest(X_pre, q_pick, min_distance_m=PREGRASP_CLEARANCE_M,
+                                                         branches=None if branch is None else (branch,),
+                                                         extra_spheres_W=self.obstacle_spheres_W)
+        return self.pre_ik[key]
+
+
+PREGRASP_DISTANCE_M = 0.08  # the pick's straight approach starts this far back from the grasp
+PREGRASP_CLEARANCE_M = 0.01  # the planner's (trajectory.MotionLimits.min_clearance_m)
 
 
 DEFAULT_IK_SEED = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])  # the arm over the table, elbow up
@@ -288,7 +314,8 @@ def select_handover_grasp(
 
         def feasible(g: GraspCandidate):
             margin = gravity_torque_margin(g, H, com, object_model.mass_kg, force)
-            if margin < MIN_TORQUE_MARGIN:
+            capped = gravity_torque_margins([g], H, com, object_model.mass_kg, force, CARRY_PATCH_RADIUS_CAP_M)[0]
+            if margin < MIN_TORQUE_MARGIN or capped < MIN_CARRY_TORQUE_MARGIN:
                 return False, "would twist out of the grip at the handover pose (stability)", {}
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
@@ -311,6 +338,8 @@ def select_handover_grasp(
             pick = reach.pick_ik[key]
             if not pick.success:
                 return False, "pick from the table unreachable", {}
+            if not reach.pre_grasp_ik(X_pick, pick.q).success:
+                return False, "pre-grasp unreachable (backed off along the approach)", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
 
     t1 = time.perf_counter()

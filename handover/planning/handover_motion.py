@@ -19,7 +19,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
-from handover.planning.handover_grasp import hand_obstacles
+from handover.planning.handover_grasp import PREGRASP_DISTANCE_M, hand_obstacles
 from handover.planning.trajectory import (
     MotionLimits,
     PlanningError,
@@ -36,7 +36,7 @@ from handover.types import FINAL_APPROACH_SEGMENT
 
 @dataclass(frozen=True)
 class HandoverMotionConfig:
-    pregrasp_distance_m: float = 0.08
+    pregrasp_distance_m: float = PREGRASP_DISTANCE_M
     lift_height_m: float = 0.08
     prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach's length
     approach_directions: int = 48  # lines into the hand scored (over the palm's hemisphere)
@@ -120,8 +120,13 @@ def plan_handover_motion(
     table_center_xy_m=(0.35, 0.0),
     q_handover_seed: np.ndarray | None = None,
     config: HandoverMotionConfig = HandoverMotionConfig(),
+    carry_tilt=None,
+    q_pick_seed: np.ndarray | None = None,
 ) -> HandoverMotionPlan:
-    """Raises ``PlanningError`` (segment and reason) when any part cannot be planned."""
+    """Raises ``PlanningError`` (segment and reason) when any part cannot be planned.
+    ``carry_tilt`` (``pick.CarryTiltLimit``): the orientations the carries with the
+    object keep to (the grip holds it only in those); None: any. ``q_pick_seed``: the
+    selection's joints at the table pick; the pre-grasp is solved on its arm branch first."""
     t_all = time.perf_counter()
     lim = config.limits
     common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m, **hand_obstacles(hand_vertices_W, forearm_W))
@@ -140,10 +145,21 @@ def plan_handover_motion(
 
     t0 = time.perf_counter()
     ik = {}
+    if q_pick_seed is not None:
+        # The closed-form solution on the pick's branch, nearest it: the pick's straight
+        # approach then stays on that branch (the numerical IK below may find another).
+        q_pick = np.asarray(q_pick_seed, float)
+        branch = arm_free.branch(q_pick)
+        r = arm_free.solve_ik_nearest(X_pre, q_pick, min_distance_m=lim.min_clearance_m,
+                                      branches=None if branch is None else (branch,))
+        if r.success:
+            ik["pre-grasp"] = r.q
     for name, arm, X, seed, clearance in (
         ("pre-grasp", arm_free, X_pre, arm_free.seed_towards(q_start, X_pre[:3, 3]), lim.min_clearance_m),
         ("handover", arm_empty, X_WG_handover, q_handover_seed if q_handover_seed is not None else q_start, 0.005),
     ):
+        if name in ik:
+            continue
         r = arm.solve_ik(X, seed, min_distance_m=clearance)
         if not r.success:
             raise PlanningError(name, f"no collision-free IK ({r.reason})")
@@ -172,10 +188,17 @@ def plan_handover_motion(
     X_WO_handover = np.asarray(X_WG_handover, float) @ np.linalg.inv(X_OG)
     options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config)
     r, final, tried = None, None, []
+    handover_branch = arm_carry.branch(ik["handover"])
+    handover_branch = None if handover_branch is None else (handover_branch,)
     for option in options[: config.approach_tries]:
         X_prehand = np.array(X_WG_handover, float)
         X_prehand[:3, 3] += option.direction_W * option.distance_m
-        r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
+        # Closed-form on the handover's arm branch first (so the final approach is a short
+        # move on one branch), then the numerical IK from the handover's joints.
+        r = arm_carry.solve_ik_nearest(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m,
+                                       branches=handover_branch)
+        if not r.success:
+            r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
         if not r.success:
             tried.append("no IK at its start")
             continue
@@ -200,7 +223,8 @@ def plan_handover_motion(
     carry_via = _waypoints(arm_carry, [mid, X_lift], r.q)
     # Carrying: gentler accelerations, so the grip does not have to fight the object's inertia.
     carry_limits = dataclasses.replace(lim, acceleration_rad_s2=config.carry_acceleration_rad_s2)
-    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=(None, *carry_via))
+    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=(None, *carry_via),
+                         tilt=carry_tilt)
     timings["carry"] = time.perf_counter() - t0
     segments.append(carry)
     # A pause before the hand: the arm settles, so the guarded approach starts from a
@@ -218,7 +242,15 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     back = reversed_segment(segments[-1], "retreat from the hand")
     # Home as if still carrying the object: a failed handover takes it back this way.
-    home = plan_transit(arm_carry, "return home", r.q, q_home, lim)
+    try:
+        home = plan_transit(arm_carry, "return home", r.q, q_home, lim, tilt=carry_tilt)
+    except PlanningError:
+        if carry_tilt is None:
+            raise
+        # Home is mostly travelled empty (after a handover); only a failed one carries the
+        # object back, and then it may twist in the grip: said in the segment's notes.
+        home = plan_transit(arm_carry, "return home", r.q, q_home, lim)
+        home.notes["tilt"] = "not kept: a failed handover's object may twist in the grip on the way home"
     home = limit_speed_near(arm_carry, home, hand_center_W, lim)
     timings["retreat"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, home])

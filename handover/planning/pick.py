@@ -87,15 +87,17 @@ def gravity_torque_margin(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray
     return float(gravity_torque_margins([g], X_WO, com_O, mass_kg, grip_force_n)[0])
 
 
-def gravity_torque_margins(candidates, X_WO: np.ndarray, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> np.ndarray:
-    """``gravity_torque_margin`` of each grasp, (K,)."""
+def gravity_torque_margins(candidates, X_WO: np.ndarray, com_O: np.ndarray, mass_kg: float, grip_force_n: float,
+                           patch_cap_m: float = np.inf) -> np.ndarray:
+    """``gravity_torque_margin`` of each grasp, (K,); each patch counted at most
+    ``patch_cap_m``."""
     X_WO = np.asarray(X_WO, float)
     X_OG = np.stack([g.X_OG for g in candidates])
     p_OG, x_OG = X_OG[:, :3, 3], X_OG[:, :3, 0]
     # In O, gravity is the world's -z turned into the object's frame (rotation-invariant).
     weight_O = X_WO[2, :3] * (-GRAVITY_M_S2 * mass_kg)
     torque = np.abs(np.einsum("kj,kj->k", np.cross(np.asarray(com_O, float) - p_OG, weight_O), x_OG))
-    capacity = twist_capacity_nm(grip_force_n, np.array([g.contact_patch_radius_m for g in candidates]))
+    capacity = twist_capacity_nm(grip_force_n, np.minimum([g.contact_patch_radius_m for g in candidates], patch_cap_m))
     return capacity / np.maximum(torque, 1e-9)
 
 
@@ -105,6 +107,34 @@ def gravity_torque_margins(candidates, X_WO: np.ndarray, com_O: np.ndarray, mass
 # streamed smoothly, grasps within this cap and margin crept at most 6 mm over the carry
 # (`handover bench`, grip_creep_m); a drill grasp allowed a 2 cm patch crept 2.4 cm.
 CARRY_PATCH_RADIUS_CAP_M = 0.005
+
+
+@dataclass(frozen=True)
+class CarryTiltLimit:
+    """The orientations in which a grasp holds the object against gravity's twist with a
+    margin: |z_W . R_WG u_G| <= max_cos. Gravity twists the object about the closing axis
+    (the TCP's x) by m g L |z_W . R_WG u_G|, where u_G is the unit vector of x_G cross the
+    centre of mass's offset in the gripper frame and L that offset's distance from the
+    axis; the grip resists ``twist_capacity_nm``. The carry keeps to this cone."""
+
+    u_G: np.ndarray  # (3,) unit, in the TCP frame
+    max_cos: float  # in (0, 1)
+
+    def allows(self, R_WG: np.ndarray) -> bool:
+        return bool(abs(float(np.asarray(R_WG)[2, :3] @ self.u_G)) <= self.max_cos + 1e-9)
+
+
+def carry_tilt_limit(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float,
+                     margin: float) -> CarryTiltLimit | None:
+    """The tilts a carry holding ``g`` may take (holding torque over gravity's at least
+    ``margin``, the patch counted at most ``CARRY_PATCH_RADIUS_CAP_M``); None when every
+    orientation holds."""
+    R_OG, p_OG = np.asarray(g.X_OG)[:3, :3], np.asarray(g.X_OG)[:3, 3]
+    v_G = np.cross([1.0, 0.0, 0.0], R_OG.T @ (np.asarray(com_O, float) - p_OG))
+    lever = float(np.linalg.norm(v_G))
+    capacity = twist_capacity_nm(grip_force_n, min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
+    max_cos = capacity / max(margin * GRAVITY_M_S2 * mass_kg * lever, 1e-12)
+    return None if max_cos >= 1.0 else CarryTiltLimit(v_G / lever, float(max_cos))
 
 
 def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:

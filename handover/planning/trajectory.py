@@ -13,7 +13,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
+from pydrake.multibody.inverse_kinematics import AngleBetweenVectorsConstraint, MinimumDistanceLowerBoundConstraint
 from pydrake.planning import KinematicTrajectoryOptimization
 from pydrake.solvers import SnoptSolver
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
@@ -72,8 +72,9 @@ def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     return ts, np.column_stack([traj.value(t).ravel()[:6] for t in ts])
 
 
-def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits) -> float:
-    """Dense check: joint limits and clearance; returns the smallest clearance (m)."""
+def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=None) -> float:
+    """Dense check: joint limits, clearance and the carried object's tilt
+    (``tilt``: a ``pick.CarryTiltLimit``, or None); returns the smallest clearance (m)."""
     ts, qs = dense_samples(traj)
     lo, hi = arm.q_lower[:6], arm.q_upper[:6]
     if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
@@ -85,6 +86,11 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits) -> float
                                   f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
     if fold < limits.check_clearance_m:
         raise PlanningError(name, f"wrist 1 folds onto the gripper ({fold * 1000:.1f} mm apart)")
+    if tilt is not None:
+        worst = max(abs(float(arm.tcp_pose(q)[2, :3] @ tilt.u_G)) for q in qs.T)
+        if worst > tilt.max_cos + 0.02:  # the sparse constraints hold to the solver's tolerance
+            raise PlanningError(name, f"the dense check found the object tilted past what the grip holds "
+                                      f"(|cos| {worst:.2f}, at most {tilt.max_cos:.2f})")
     return clear
 
 
@@ -99,11 +105,14 @@ def plan_transit(
     num_control_points: int = 10,
     collision_samples: tuple[int, ...] = (20, 40),
     max_duration_s: float = 6.0,
+    tilt=None,
 ) -> Segment:
     """A collision-free, short transit from rest to rest (KTO + SNOPT). Seeds, in turn:
     the straight joint path, then one through each IK waypoint of ``via_candidates``;
     collision constraints at ``collision_samples`` path points, more when the dense check
-    after solving finds the sparse ones missed something."""
+    after solving finds the sparse ones missed something. ``tilt`` (a
+    ``pick.CarryTiltLimit``): the TCP keeps to the orientations in which the grip holds
+    the carried object, at the same path points."""
     t0 = time.perf_counter()
     for label, q in (("start", q_start), ("goal", q_goal)):
         d = arm.min_distance_m(q)
@@ -116,12 +125,13 @@ def plan_transit(
         warm = None
         for samples in collision_samples:
             try:
-                traj, warm = _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, samples, max_duration_s, warm)
+                traj, warm = _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, samples, max_duration_s, warm,
+                                            tilt)
             except _SolveFailed as e:
                 failures.append(str(e))
                 break
             try:
-                clear = check_segment(arm, name, traj, limits)
+                clear = check_segment(arm, name, traj, limits, tilt)
             except PlanningError as e:
                 failures.append(e.reason)
                 continue
@@ -135,7 +145,7 @@ class _SolveFailed(RuntimeError):
     pass
 
 
-def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, collision_samples, max_duration_s, warm):
+def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, collision_samples, max_duration_s, warm, tilt=None):
     q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
     plant = arm.plant
     n = plant.num_positions()
@@ -174,6 +184,13 @@ def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, coll
     collision = MinimumDistanceLowerBoundConstraint(plant, limits.min_clearance_m, arm.plant_context, None, 0.05)
     for si in np.linspace(0.0, 1.0, collision_samples)[1:-1]:
         trajopt.AddPathPositionConstraint(collision, float(si))
+    if tilt is not None:
+        # The angle between the world's up and u_G within acos(+-max_cos) of a right angle.
+        half = float(np.arccos(np.clip(tilt.max_cos, 0.0, 1.0)))
+        upright = AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, 1.0]), arm.tcp_frame,
+                                                np.asarray(tilt.u_G, float), half, np.pi - half, arm.plant_context)
+        for si in np.linspace(0.0, 1.0, collision_samples)[1:-1]:
+            trajopt.AddPathPositionConstraint(upright, float(si))
     solver = SnoptSolver()
     prog.SetSolverOption(solver.solver_id(), "Major iterations limit", 400)
     result = solver.Solve(prog)

@@ -18,8 +18,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from handover.objects import load_object
-from handover.planning.handover_grasp import observed_hand_obstacles
+from handover.planning.handover_grasp import MIN_CARRY_TORQUE_MARGIN, observed_hand_obstacles
 from handover.planning.handover_motion import HandoverMotionConfig, plan_handover_motion
+from handover.planning.pick import carry_tilt_limit, grip_force_for_mass_n
 from handover.planning.trajectory import PlanningError
 from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, MotionPlanResult
@@ -51,14 +52,19 @@ class MotionPlanningSystem(LeafSystem):
             result = MotionPlanResult(False, segment="inputs", reason="no feasible grasp or no receiving hand to plan for")
         else:
             hand_vertices, forearm = observed_hand_obstacles(real)
+            obj = load_object(self._object_id.Eval(context))
+            # The carry keeps the object in the tilts the grip holds it in (as selection assumed).
+            tilt = carry_tilt_limit(selection.grasp, obj.com_O_m, obj.mass_kg, grip_force_for_mass_n(obj.mass_kg),
+                                    MIN_CARRY_TORQUE_MARGIN)
             try:
                 plan = plan_handover_motion(
                     mounting=self._mounting, q_start=self._state.Eval(context)[:6], q_home=self._q_home,
-                    object_model=load_object(self._object_id.Eval(context)),
+                    object_model=obj, carry_tilt=tilt,
                     X_WO_table=self._X_WO.Eval(context).GetAsMatrix4(), X_OG=selection.grasp.X_OG,
                     X_WG_handover=self._X_WG.Eval(context).GetAsMatrix4(), hand_vertices_W=hand_vertices,
                     forearm_W=forearm, hand_center_W=real.frame.center_m, palm_normal_W=real.frame.palm_normal, table_size_m=self._table[0],
                     table_center_xy_m=self._table[1], q_handover_seed=selection.q_handover_rad, config=self._config,
+                    q_pick_seed=selection.q_pick_rad,
                 )
                 result = MotionPlanResult(True, plan, planning_s=time.perf_counter() - t0)
             except PlanningError as e:

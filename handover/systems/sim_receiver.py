@@ -23,13 +23,16 @@ from handover.control.receiver import (
     arm_offset,
     finger_targets,
     gap_to_object,
+    hold_offset,
     is_holding,
     meet_offset,
     settle_on_contact,
 )
 
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
-# fingers' frozen targets (NaN while free) and the arm's move to meet the object (3).
+# fingers' frozen targets (NaN while free), the arm's move to meet the object (3), and its
+# target once the hand holds the object and has met it (3) with the time it was set (NaN
+# until then).
 TOUCHED_AT, HOLDING, HELD_SINCE, OPENED_AT, FROZEN = 0, 1, 2, 3, 4
 
 
@@ -87,11 +90,15 @@ class SimulatedReceiverController(LeafSystem):
         self._hand_state = self.DeclareVectorInputPort("hand_state", 2 * (n + arm_joints))
         self._frozen = slice(FROZEN, FROZEN + n)
         self._meet = slice(FROZEN + n, FROZEN + n + 3)
-        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3)]))
+        self._hold = slice(FROZEN + n + 3, FROZEN + n + 6)
+        self._hold_since = FROZEN + n + 6
+        self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3),
+                                                                np.full(4, np.nan)]))
         self._open_reach_m = open_reach_m
         self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
         self._palm_meet_reach_m = palm_meet_reach_m
         self._fingers = np.arange(n) if finger_position_indices is None else np.asarray(finger_position_indices, int)
+        self._arm = np.setdiff1d(np.arange(n + arm_joints), self._fingers)  # the translations, x y z
         self._meet_s = meet_s
         self._palm_normal_W = np.asarray(palm_normal_W, float)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
@@ -125,6 +132,10 @@ class SimulatedReceiverController(LeafSystem):
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object
+        if x[HOLDING] > 0 and np.isnan(x[self._hold_since]) and t >= x[TOUCHED_AT] + self._meet_s:
+            # Held, and the hand has met the object: the arm stops pushing on it.
+            x[self._hold] = hold_offset(self._hand_state.Eval(context)[self._arm], x[self._meet])
+            x[self._hold_since] = t
         if x[TOUCHED_AT] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[self._fingers]
             targets = self._grip.target(t, _time(x, TOUCHED_AT), _time(x, OPENED_AT))
@@ -156,7 +167,8 @@ class SimulatedReceiverController(LeafSystem):
         t = context.get_time()
         q = finger_targets(self._grip, t, _time(x, TOUCHED_AT), _time(x, OPENED_AT), x[self._frozen])
         arm = arm_offset(t, _time(x, TOUCHED_AT), x[self._meet], self._meet_s, _time(x, HELD_SINCE), self._take,
-                         self._take_after_s, self._take_duration_s)
+                         self._take_after_s, self._take_duration_s, hold_W=x[self._hold],
+                         hold_since_s=None if np.isnan(x[self._hold_since]) else float(x[self._hold_since]))
         output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):

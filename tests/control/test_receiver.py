@@ -65,3 +65,21 @@ def test_a_hold_needs_opposition_not_fingertips_in_a_row():
     assert is_holding(False, {"thumb", "middle"})  # a pinch
     assert not is_holding(False, {"index", "middle", "ring"})  # all on one side: it tips off
     assert not is_holding(True, set())
+
+
+def test_once_holding_the_arm_stops_pushing_and_presses_on_only_lightly():
+    from handover.control.receiver import HOLD_PRESS_M, arm_offset, hold_offset
+
+    meet = np.array([0.0, 0.0, 0.010 + MEET_PRESS_M])  # crossing a 1 cm gap and pressing on
+    arm_now = np.array([0.0, 0.0, 0.011])  # the object stopped the hand 1.1 cm in
+    hold = hold_offset(arm_now, meet)
+    assert np.allclose(hold, [0.0, 0.0, 0.011 + HOLD_PRESS_M])
+    take = np.array([0.01, 0.0, 0.015])
+    # Touched at 1.0 s, holding from 1.2 s; the meeting done at 1.3 s, when the hold is set.
+    args = dict(touched_at_s=1.0, meet_W=meet, meet_s=0.3, held_since_s=1.2, take_W=take, take_after_s=0.5,
+                take_duration_s=0.6, hold_W=hold, hold_since_s=1.3, ease_s=0.15)
+    assert np.allclose(arm_offset(1.3, **args), meet)  # pressing while the fingers close
+    assert np.allclose(arm_offset(1.5, **args), hold)  # held: eased off to the light press
+    assert np.allclose(arm_offset(3.0, **args), hold + take)  # then taken
+    # Without a hold target (a hand that never held), the meeting press stays.
+    assert np.allclose(arm_offset(1.5, **{**args, "hold_W": None, "hold_since_s": None}), meet)

@@ -109,6 +109,23 @@ def test_an_empty_gripper_stops_the_delivery():
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
 
 
+def test_an_object_drawn_out_of_the_gripper_while_waiting_is_let_go_and_the_arm_retreats():
+    class DrawnOut(Script):
+        """The receiver pulls the object out of the pads 0.5 s into the wait: the fingers
+        close on nothing, and the flange never sees the load change the way it expects."""
+
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            if seq.status.stage == Stage.WAITING_FOR_GRIP and t - seq.m.t_stage > 0.5:
+                x.gripper_width_m = 0.0005
+            return x
+
+    seq, widths = _run(DrawnOut(weight_taken_at=None))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    assert seq.status.stage_times_s["releasing"] < seq.status.stage_times_s["waiting_for_grip"] + 1.0  # not the 6 s timeout
+    assert [w for t, s, w in widths if s == Stage.RELEASING][0] == 0.039  # opened
+
+
 def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retreat_starts_from_it():
     class HandInTheWay(Script):
         def inputs(self, seq, t, q):

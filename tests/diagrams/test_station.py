@@ -51,3 +51,32 @@ def test_bad_scenario_field_is_named(tmp_path):
 def test_unknown_object_id_lists_the_valid_ids():
     with pytest.raises(ScenarioError, match="valid ids: bottle, bowl"):
         Scenario(object=type(Scenario().object)(id="spoon")).validate()
+
+
+def test_the_gripper_closes_at_its_gripping_speed(scenario):
+    # Unlimited, the servo slammed the fingers into objects at over 1 m/s (a 200-300 N jolt
+    # on the flange); the 2FG7 moves them at the gripping speed it is set to.
+    import numpy as np
+    from pydrake.systems.analysis import Simulator
+
+    from handover.control.two_fg7 import FingerServoGains
+    from handover.diagrams.station import hold_station_still
+    from handover.modelgen import gripper_2fg7
+
+    station = MakeStation(scenario)
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    hold_station_still(station, context, scenario)
+    geometry = gripper_2fg7.mounting_geometry(scenario.mounting)
+    station.GetInputPort("gripper.position").FixValue(context, [geometry.min_width_m])  # close on nothing
+    simulator.Initialize()
+    rates, widths = [], []
+    while context.get_time() < 0.6:
+        simulator.AdvanceTo(context.get_time() + 0.01)
+        width, rate = station.GetOutputPort("gripper.state_measured").Eval(context)
+        rates.append(rate)
+        widths.append(width)
+    speed = FingerServoGains().gripping_speed_m_s
+    assert max(abs(r) for r in rates) <= 1.05 * speed
+    stroke_s = (geometry.max_width_m - geometry.min_width_m) / speed
+    assert widths[int(stroke_s / 0.01) + 5] == pytest.approx(geometry.min_width_m, abs=1e-3)

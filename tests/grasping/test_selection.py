@@ -83,14 +83,32 @@ def test_a_hand_no_grasp_can_clear_says_clearance():
     assert not result.selection.feasible and "clears the hand" in result.selection.reason
 
 
-def test_a_bottle_held_by_its_neck_is_refused_for_stability_with_the_reason():
+def test_a_bottle_held_by_its_neck_holds_only_near_upright_at_the_table_and_the_handover():
     # The inward fingers (up to 39 mm) fit only the neck and cap, well above the bottle's
-    # centre of mass: the carry could turn it out of the pads' grip.
+    # centre of mass: the pads hold it near upright but not on its side, so the chosen
+    # grasp carries a tilt limit that both of its poses keep to (the carry keeps to it too).
+    from handover.planning.handover_grasp import MIN_CARRY_TORQUE_MARGIN
+    from handover.planning.pick import carry_tilt_limit, grip_force_for_mass_n
+
     obj = load_object("bottle")
     imagined = prior_imagined_hand(obj, "left")
     real = sample_receiving_hand(3, side="left", beta=np.zeros(10))
-    sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
-    assert not sel.feasible and "no feasible grasp" in sel.reason and "(stability)" in sel.reason
+    result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m)
+    assert result.selection.feasible, result.selection.reason
+    g = result.selection.grasp
+    limit = carry_tilt_limit(g, obj.com_O_m, obj.mass_kg, grip_force_for_mass_n(obj.mass_kg), MIN_CARRY_TORQUE_MARGIN)
+    assert limit is not None  # not every orientation holds
+    assert limit.allows((X_WO_TABLE @ g.X_OG)[:3, :3]) and limit.allows(result.placement.X_WG[:3, :3])
+    turned = [limit.allows(R @ (X_WO_TABLE @ g.X_OG)[:3, :3]) for R in _quarter_turns()]
+    assert not all(turned)
+
+
+def _quarter_turns():
+    """The bottle turned a quarter about the world's x and y axes, both ways."""
+    c, s = 0.0, 1.0
+    Rx = np.array([[1, 0, 0], [0, c, -s], [0, s, c]], float)
+    Ry = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], float)
+    return [Rx, Rx.T, Ry, Ry.T]
 
 
 def test_grasps_command_reports_each_object_and_hand_and_the_stage_time(capsys):

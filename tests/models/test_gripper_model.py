@@ -54,6 +54,20 @@ def test_servo_respects_force_limit_and_width_range():
     # A width below the mounting's minimum is clamped to the minimum, never beyond the stroke.
     assert two_fg7.width_to_finger_travel_m(0.0, geom) == pytest.approx(0.019)
     assert two_fg7.width_to_finger_travel_m(1.0, geom) == pytest.approx(0.0)
+    # The motion profile moves the target at the gripping speed; a finger blocked short of
+    # it (on an object) still squeezes with the force limit.
+    gains = two_fg7.FingerServoGains()
+    assert two_fg7.profile_travel_m(0.0, 0.0, 0.002, geom, 0.0, 60.0, gains) == pytest.approx(0.5 * gains.gripping_speed_m_s * 0.002)
+    assert two_fg7.profile_travel_m(0.0185, 0.0, 0.01, geom, 0.0185, 60.0, gains) == pytest.approx(0.019)
+    target = 0.005
+    for _ in range(100):  # blocked at 5 mm of travel while commanded closed: no wind-up
+        target = two_fg7.profile_travel_m(target, 0.0, 0.01, geom, 0.005, 60.0, gains)
+    assert target - 0.005 < 60.0 / gains.kp_n_per_m + 0.0011
+    blocked = two_fg7.finger_forces_n(0.0, 60.0, np.full(2, 0.005), np.zeros(2), geom, target_travel_m=target)
+    assert np.allclose(blocked, 60.0)
+    # ... and the command to open turns the push around within a few milliseconds.
+    opening = two_fg7.profile_travel_m(target, geom.max_width_m, 0.03, geom, 0.005, 60.0, gains)
+    assert two_fg7.finger_forces_n(geom.max_width_m, 60.0, np.full(2, 0.005), np.zeros(2), geom, target_travel_m=opening)[0] < 0
     state = two_fg7.measured_width_state(np.array([0.01, 0.01]), np.array([0.1, 0.1]), geom)
     assert state[0] == pytest.approx(0.053) and state[1] == pytest.approx(-0.2)
 

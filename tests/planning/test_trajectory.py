@@ -90,3 +90,26 @@ def test_wrist_1_folding_onto_the_gripper_is_measured():
     assert 0.0 < arm.fold_clearance_m(folded) < 0.1
     q_home = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
     assert arm.fold_clearance_m(q_home) > arm.fold_clearance_m(folded)
+
+
+def test_a_tilt_limit_keeps_the_carry_in_the_orientations_the_grip_holds(world):
+    # From the tool pointing down to one turned 60 degrees about its x axis: unconstrained,
+    # the transit tips the TCP's x axis 0.17 out of level on the way; with a limit of
+    # 0.05 on it (pick.CarryTiltLimit, as a grasp's limit is given), it keeps level.
+    from pydrake.math import RotationMatrix
+
+    from handover.planning.pick import CarryTiltLimit
+
+    arm, _, X, q_start = world
+    X_goal = X.copy()
+    X_goal[:3, :3] = X[:3, :3] @ RotationMatrix.MakeXRotation(np.radians(60.0)).matrix()
+    X_goal[:3, 3] = [0.35, 0.1, 0.35]
+    q_goal = arm.solve_ik(X_goal, arm.seed_towards(q_start, X_goal[:3, 3])).q
+
+    def worst_tilt(seg):
+        _, qs = dense_samples(seg.trajectory, 0.02)
+        return max(abs(arm.tcp_pose(q)[2, 0]) for q in qs.T)
+
+    assert worst_tilt(plan_transit(arm, "free", q_start, q_goal)) > 0.1
+    limit = CarryTiltLimit(np.array([1.0, 0.0, 0.0]), 0.05)
+    assert worst_tilt(plan_transit(arm, "level", q_start, q_goal, tilt=limit)) <= 0.05 + 0.02
