@@ -125,10 +125,10 @@ HOLD_PRESS_M = 0.002  # held, the arm presses on this far past where the hand is
 
 def hold_offset(arm_now_W: np.ndarray, meet_W: np.ndarray, press_m: float = HOLD_PRESS_M) -> np.ndarray:
     """The arm's target once the hand holds the object and has met it: where the hand is
-    now, pressing on lightly along the way it met the object. A person stops pushing once their fingers
-    have closed on what they take: the meeting press (``MEET_PRESS_M`` past the contact,
-    20-30 N through the arm's stiffness) kept on would shove the object out of the fingers
-    the moment the gripper lets go of it."""
+    now, pressing on lightly along the way it met the object. A person stops pushing once
+    their fingers have closed on what they take: the meeting press (``MEET_PRESS_M`` past
+    the contact, 20-30 N through the arm's stiffness) kept on would shove the object out
+    of the fingers the moment the gripper lets go of it."""
     meet = np.asarray(meet_W, float)
     norm = float(np.linalg.norm(meet))
     return np.asarray(arm_now_W, float) + (press_m * meet / norm if norm > 1e-6 else 0.0)

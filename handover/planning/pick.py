@@ -109,6 +109,25 @@ def gravity_torque_margins(candidates, X_WO: np.ndarray, com_O: np.ndarray, mass
 CARRY_PATCH_RADIUS_CAP_M = 0.005
 
 
+def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:
+    """Holding torque over the worst gravity torque about the closing axis in any
+    orientation (> 1 holds): the weight's full lever, the centre of mass's distance from
+    the closing axis, against the patch counted at most ``CARRY_PATCH_RADIUS_CAP_M``.
+    Below 1 the grasp holds only in some tilts, and the carry keeps to them
+    (``carry_tilt_limit``): left free to turn the object, the trajectory optimiser let
+    grasps through that held at the table and the handover poses but crept 2-7 cm."""
+    return float(carry_torque_margins([g], com_O, mass_kg, grip_force_n)[0])
+
+
+def carry_torque_margins(candidates, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> np.ndarray:
+    """``carry_torque_margin`` of each grasp, (K,)."""
+    X_OG = np.stack([g.X_OG for g in candidates])
+    axis, r = X_OG[:, :3, 0], np.asarray(com_O, float) - X_OG[:, :3, 3]
+    lever = np.linalg.norm(r - axis * np.einsum("kj,kj->k", r, axis)[:, None], axis=1)
+    patch = np.minimum([g.contact_patch_radius_m for g in candidates], CARRY_PATCH_RADIUS_CAP_M)
+    return twist_capacity_nm(grip_force_n, patch) / np.maximum(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
+
+
 @dataclass(frozen=True)
 class CarryTiltLimit:
     """The orientations in which a grasp holds the object against gravity's twist with a
@@ -129,31 +148,13 @@ def carry_tilt_limit(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_
     """The tilts a carry holding ``g`` may take (holding torque over gravity's at least
     ``margin``, the patch counted at most ``CARRY_PATCH_RADIUS_CAP_M``); None when every
     orientation holds."""
+    # The worst tilt's margin over the one asked: the cosine the limit allows at most.
+    max_cos = carry_torque_margin(g, com_O, mass_kg, grip_force_n) / margin
+    if max_cos >= 1.0:
+        return None
     R_OG, p_OG = np.asarray(g.X_OG)[:3, :3], np.asarray(g.X_OG)[:3, 3]
     v_G = np.cross([1.0, 0.0, 0.0], R_OG.T @ (np.asarray(com_O, float) - p_OG))
-    lever = float(np.linalg.norm(v_G))
-    capacity = twist_capacity_nm(grip_force_n, min(g.contact_patch_radius_m, CARRY_PATCH_RADIUS_CAP_M))
-    max_cos = capacity / max(margin * GRAVITY_M_S2 * mass_kg * lever, 1e-12)
-    return None if max_cos >= 1.0 else CarryTiltLimit(v_G / lever, float(max_cos))
-
-
-def carry_torque_margin(g: GraspCandidate, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> float:
-    """Holding torque over the worst gravity torque about the closing axis in any
-    orientation (> 1 holds): the weight's full lever, the centre of mass's distance from
-    the closing axis, against the patch counted at most ``CARRY_PATCH_RADIUS_CAP_M``. The
-    carry turns the object from its table pose to the handover pose by a path the
-    trajectory optimiser chooses, so every orientation is allowed for. (Checking only
-    the orientations between the two poses let grasps through that crept 2-7 cm.)"""
-    return float(carry_torque_margins([g], com_O, mass_kg, grip_force_n)[0])
-
-
-def carry_torque_margins(candidates, com_O: np.ndarray, mass_kg: float, grip_force_n: float) -> np.ndarray:
-    """``carry_torque_margin`` of each grasp, (K,)."""
-    X_OG = np.stack([g.X_OG for g in candidates])
-    axis, r = X_OG[:, :3, 0], np.asarray(com_O, float) - X_OG[:, :3, 3]
-    lever = np.linalg.norm(r - axis * np.einsum("kj,kj->k", r, axis)[:, None], axis=1)
-    patch = np.minimum([g.contact_patch_radius_m for g in candidates], CARRY_PATCH_RADIUS_CAP_M)
-    return twist_capacity_nm(grip_force_n, patch) / np.maximum(GRAVITY_M_S2 * mass_kg * lever, 1e-9)
+    return CarryTiltLimit(v_G / np.linalg.norm(v_G), float(max_cos))
 
 
 def _table_pick_score(g: GraspCandidate, X_WO: np.ndarray, com_O: np.ndarray, torque_margin: float) -> float:
