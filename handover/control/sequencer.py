@@ -183,6 +183,10 @@ class HandoverSequence:
         self.status = replace(self.status, stage=stage, stage_times_s=times)
         self.m.t_stage = t
 
+    def _gripper_empty(self, x: SequencerInputs) -> bool:
+        """The fingers closed to their stop: nothing is between them."""
+        return x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m
+
     def _fail(self, t: float, reason: str) -> None:
         failed = self.status.stage
         if self.m.plan is not None and failed == Stage.WAITING_FOR_GRIP:
@@ -308,7 +312,7 @@ class HandoverSequence:
                 return o
             o.follow(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
-            if tau > plan.t_close_end_s + 0.2 and x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
+            if tau > plan.t_close_end_s + 0.2 and self._gripper_empty(x):
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
                 return o
             if self._stopped_by_the_hand(tau, x.wrench) or tau >= plan.delivery_s:
@@ -319,7 +323,7 @@ class HandoverSequence:
             w = np.asarray(x.wrench, float)[:3]
             if not np.all(np.isfinite(w)):
                 self._fail(t, "the flange force reading is not available, so the receiver's grip cannot be sensed")
-            elif x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m:
+            elif self._gripper_empty(x):
                 # The fingers closed on nothing: the object has left the gripper (drawn out
                 # by the receiver, or dropped). Nothing is left to hand over: open, retreat.
                 o.gripper_width_m = self.open_width_m

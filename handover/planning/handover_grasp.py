@@ -20,8 +20,11 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import matching_transform, place_handover
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.planning.arm_model import ArmModel
+from handover.planning.trajectory import MotionLimits
 from handover.planning.pick import (
     CARRY_PATCH_RADIUS_CAP_M,
+    CarryTiltLimit,
+    carry_tilt_limit,
     grip_force_for_mass_n,
     gravity_torque_margin,
     gravity_torque_margins,
@@ -59,6 +62,14 @@ def handover_grasp_candidates(object_model, mounting: FingerMounting, num_points
     X_SO = None if table_pose_key is None else _support_pose(table_pose_key)
     candidates, rejected = sample_antipodal_grasps(cloud, GripperGeometry.for_mounting(mounting), config, X_SO)
     return tuple(candidates), rejected
+
+
+def carry_tilt(grasp: GraspCandidate, object_model) -> CarryTiltLimit | None:
+    """The tilts the carry keeps a selected grasp's object to: those in which it holds
+    with ``MIN_CARRY_TORQUE_MARGIN`` (selection required the table and handover poses to
+    be among them); None when every orientation holds."""
+    return carry_tilt_limit(grasp, object_model.com_O_m, object_model.mass_kg, grip_force_for_mass_n(object_model.mass_kg),
+                            MIN_CARRY_TORQUE_MARGIN)
 
 
 UNPICKABLE = "cannot be picked from the table"  # the gripper would meet the table, or come from below
@@ -225,7 +236,7 @@ class ReachCheck:
 
 
 PREGRASP_DISTANCE_M = 0.08  # the pick's straight approach starts this far back from the grasp
-PREGRASP_CLEARANCE_M = 0.01  # the planner's (trajectory.MotionLimits.min_clearance_m)
+PREGRASP_CLEARANCE_M = MotionLimits.min_clearance_m  # as the planner solves the pre-grasp
 
 
 DEFAULT_IK_SEED = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])  # the arm over the table, elbow up

@@ -181,15 +181,16 @@ def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, coll
         duration_guess = max(0.5, 2.0 * dist)
     trajopt.SetInitialGuess(BsplineTrajectory(trajopt.basis(), guess))
     prog.SetInitialGuess(trajopt.duration(), duration_guess)
+    path_points = np.linspace(0.0, 1.0, collision_samples)[1:-1]
     collision = MinimumDistanceLowerBoundConstraint(plant, limits.min_clearance_m, arm.plant_context, None, 0.05)
-    for si in np.linspace(0.0, 1.0, collision_samples)[1:-1]:
+    for si in path_points:
         trajopt.AddPathPositionConstraint(collision, float(si))
     if tilt is not None:
         # The angle between the world's up and u_G within acos(+-max_cos) of a right angle.
         half = float(np.arccos(np.clip(tilt.max_cos, 0.0, 1.0)))
         upright = AngleBetweenVectorsConstraint(plant, plant.world_frame(), np.array([0.0, 0.0, 1.0]), arm.tcp_frame,
                                                 np.asarray(tilt.u_G, float), half, np.pi - half, arm.plant_context)
-        for si in np.linspace(0.0, 1.0, collision_samples)[1:-1]:
+        for si in path_points:
             trajopt.AddPathPositionConstraint(upright, float(si))
     solver = SnoptSolver()
     prog.SetSolverOption(solver.solver_id(), "Major iterations limit", 400)

@@ -18,9 +18,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from handover.objects import load_object
-from handover.planning.handover_grasp import MIN_CARRY_TORQUE_MARGIN, observed_hand_obstacles
+from handover.planning.handover_grasp import carry_tilt, observed_hand_obstacles
 from handover.planning.handover_motion import HandoverMotionConfig, plan_handover_motion
-from handover.planning.pick import carry_tilt_limit, grip_force_for_mass_n
 from handover.planning.trajectory import PlanningError
 from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, MotionPlanResult
@@ -53,13 +52,10 @@ class MotionPlanningSystem(LeafSystem):
         else:
             hand_vertices, forearm = observed_hand_obstacles(real)
             obj = load_object(self._object_id.Eval(context))
-            # The carry keeps the object in the tilts the grip holds it in (as selection assumed).
-            tilt = carry_tilt_limit(selection.grasp, obj.com_O_m, obj.mass_kg, grip_force_for_mass_n(obj.mass_kg),
-                                    MIN_CARRY_TORQUE_MARGIN)
             try:
                 plan = plan_handover_motion(
                     mounting=self._mounting, q_start=self._state.Eval(context)[:6], q_home=self._q_home,
-                    object_model=obj, carry_tilt=tilt,
+                    object_model=obj, carry_tilt=carry_tilt(selection.grasp, obj),
                     X_WO_table=self._X_WO.Eval(context).GetAsMatrix4(), X_OG=selection.grasp.X_OG,
                     X_WG_handover=self._X_WG.Eval(context).GetAsMatrix4(), hand_vertices_W=hand_vertices,
                     forearm_W=forearm, hand_center_W=real.frame.center_m, palm_normal_W=real.frame.palm_normal, table_size_m=self._table[0],

@@ -31,8 +31,8 @@ from handover.control.receiver import (
 
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
 # fingers' frozen targets (NaN while free), the arm's move to meet the object (3), and its
-# target once the hand holds the object and has met it (3) with the time it was set (NaN
-# until then).
+# target once the hand holds the object and has met it (3; NaN until then) with the time
+# it was set.
 TOUCHED_AT, HOLDING, HELD_SINCE, OPENED_AT, FROZEN = 0, 1, 2, 3, 4
 
 
@@ -93,7 +93,7 @@ class SimulatedReceiverController(LeafSystem):
         self._hold = slice(FROZEN + n + 3, FROZEN + n + 6)
         self._hold_since = FROZEN + n + 6
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3),
-                                                                np.full(4, np.nan)]))
+                                                                np.full(3, np.nan), [-1.0]]))
         self._open_reach_m = open_reach_m
         self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
         self._palm_meet_reach_m = palm_meet_reach_m
@@ -132,7 +132,7 @@ class SimulatedReceiverController(LeafSystem):
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object
-        if x[HOLDING] > 0 and np.isnan(x[self._hold_since]) and t >= x[TOUCHED_AT] + self._meet_s:
+        if x[HOLDING] > 0 and x[self._hold_since] < 0 and t >= x[TOUCHED_AT] + self._meet_s:
             # Held, and the hand has met the object: the arm stops pushing on it.
             x[self._hold] = hold_offset(self._hand_state.Eval(context)[self._arm], x[self._meet])
             x[self._hold_since] = t
@@ -168,7 +168,7 @@ class SimulatedReceiverController(LeafSystem):
         q = finger_targets(self._grip, t, _time(x, TOUCHED_AT), _time(x, OPENED_AT), x[self._frozen])
         arm = arm_offset(t, _time(x, TOUCHED_AT), x[self._meet], self._meet_s, _time(x, HELD_SINCE), self._take,
                          self._take_after_s, self._take_duration_s, hold_W=x[self._hold],
-                         hold_since_s=None if np.isnan(x[self._hold_since]) else float(x[self._hold_since]))
+                         hold_since_s=_time(x, self._hold_since))
         output.SetFromVector(np.concatenate([q, arm, np.zeros(self._n + self._m)]))
 
     def _calc_holding(self, context, output: BasicVector):
