@@ -76,6 +76,9 @@ class GraspSearchConfig:
     # (None: any). A table pick uses 0.3: from above or the side, never from below.
     max_approach_up_component: float | None = None
     support_clearance_m: float = 0.002  # every gripper corner stays this far above z = 0
+    # A pad's contact must span this much in both directions of the pad's face: a thinner
+    # band is an edge (``grasp_kernel.judge_grasps``).
+    min_contact_extent_m: float = 0.003
     seed: int = 0
 
 
@@ -125,7 +128,8 @@ def evaluate_grasps(
     way in from the fingertip's free end (a rubber pad carries little load at its edge),
     the mean surface normal inside the friction cone of the closing axis (a flat pad on an
     edge or a curved patch presses along its own normal, which the surface supports if it
-    lies in the cone), and off the human-usage region. Only surface facing a pad bears
+    lies in the cone), off the human-usage region, and spanning ``min_contact_extent_m``
+    both ways across the pad (a face, not an edge). Only surface facing a pad bears
     its load: a flat pad pressing along -x touches points whose normal has a +x component.
     """
     X_OG = np.array(X_OG, dtype=float, copy=True)
@@ -162,6 +166,7 @@ def evaluate_grasps(
         gripper.approach_clearance_m, gripper.finger_thickness_m, gripper.body_half_x_m, gripper.body_half_y_m,
         config.contact_band_m, config.min_contact_points, gripper.pad_half_z_m - config.min_contact_inset_m,
         1.0 / math.sqrt(1.0 + config.friction_coefficient**2), config.avoid_usage_region, config.support_clearance_m,
+        config.min_contact_extent_m,
     )
     code[alive], width[alive], quality[alive] = r_code, r_width, r_quality
     contacts[alive], support[alive], patch_radius[alive] = r_contacts, r_support, r_patch

@@ -27,6 +27,7 @@ COLLIDES = 6
 FEW_CONTACTS = 7
 OUTSIDE_CONE = 8
 TOUCHES_USAGE = 9
+TOO_THIN = 10
 
 REASONS = (
     "",
@@ -39,6 +40,7 @@ REASONS = (
     "too little contact",
     "contacts outside the friction cone",
     "touches the human-usage region",
+    "contacts on an edge too thin to press on squarely",
 )
 
 
@@ -62,7 +64,7 @@ def judge_grasps(
     X_OG, group_start, P, N, usage, corners_G, support_row,
     pad_half_y, pad_half_z, open_half, min_width, max_width, approach_clearance, finger_thickness,
     body_half_x, body_half_y, contact_band, min_contact_points, max_contact_z, cos_cone, avoid_usage,
-    support_clearance,
+    support_clearance, min_contact_extent,
 ):
     """Judges grasps X_OG (K, 4, 4) on points P / normals N (M, 3); ``support_row`` is the
     table's z row in O (4,), or empty for no table.
@@ -81,6 +83,13 @@ def judge_grasps(
     quality (the worse contact's mean-normal cosine to the closing axis), the contact
     centres (K, 2, 3), the points under the less-loaded pad and the smaller patch's RMS
     radius. Outputs past a grasp's failing check are left 0.
+
+    A contact band narrower than ``min_contact_extent`` in either direction of the pad's
+    face is an edge, not a face: the compliant pad wraps round it and presses along the
+    edge's own rounded normals, not along the closing axis. Squeezed on its 2 mm edges
+    across 24 mm, a knife's blade lying flat was pushed 47 degrees off the closing axis
+    by the pads (42 N in, 46 N along the approach) and flipped out of them in the
+    handover simulation; a can's lid, a 5-10 mm band, holds.
     """
     K, M = X_OG.shape[0], P.shape[0]
     reason = np.zeros(K, np.int8)
@@ -218,14 +227,17 @@ def judge_grasps(
                 szz[j] += z * z
             q = np.inf
             radius = np.inf
+            extent = np.inf
             deepest = -np.inf
             for j in range(2):
                 n = max(cnt[j], 1)
                 sign = 1.0 if j == 0 else -1.0
                 norm = math.sqrt(sn[j, 0] ** 2 + sn[j, 1] ** 2 + sn[j, 2] ** 2)
                 q = min(q, sign * (sn[j, 0] * r00 + sn[j, 1] * r10 + sn[j, 2] * r20) / max(norm, 1e-9))
-                var = (syy[j] / n - (sy[j] / n) ** 2) + (szz[j] / n - (sz[j] / n) ** 2)
-                radius = min(radius, math.sqrt(max(var, 0.0)))
+                var_y, var_z = syy[j] / n - (sy[j] / n) ** 2, szz[j] / n - (sz[j] / n) ** 2
+                radius = min(radius, math.sqrt(max(var_y + var_z, 0.0)))
+                # A uniform band of extent h has variance h^2 / 12.
+                extent = min(extent, math.sqrt(12.0 * max(min(var_y, var_z), 0.0)))
                 deepest = max(deepest, sz[j] / n)
                 for c in range(3):
                     contacts[k, j, c] = sp[j, c] / n
@@ -240,6 +252,8 @@ def judge_grasps(
                 reason[k] = OUTSIDE_CONE
             elif avoid_usage and touches:
                 reason[k] = TOUCHES_USAGE
+            elif extent < min_contact_extent:
+                reason[k] = TOO_THIN
     return reason, width, shift, quality, contacts, support, patch
 
 
@@ -342,7 +356,7 @@ def warm_up() -> None:
     P = np.array([[0.0, 0.0, 0.01], [0.0, 0.0, -0.01]])
     X = np.eye(4)[None]
     judge_grasps(X, np.array([0, 1], np.int64), P, -P * 100, np.zeros(2, np.bool_), np.zeros((1, 3)), np.zeros(0),
-                 0.016, 0.0225, 0.02, 0.001, 0.036, 0.002, 0.019, 0.045, 0.0355, 0.002, 3, 0.02, 0.9, True, 0.002)
+                 0.016, 0.0225, 0.02, 0.001, 0.036, 0.002, 0.019, 0.045, 0.0355, 0.002, 3, 0.02, 0.9, True, 0.002, 0.003)
     line_depths(P, P[:1].copy(), -P[:1] * 100, 0.003)
     min_box_distance(X, np.zeros((1, 1, 3)), np.ones((1, 3)), P)
     lowest_heights(X, P, np.zeros(4))

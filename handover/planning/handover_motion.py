@@ -103,6 +103,35 @@ def _waypoints(arm: ArmModel, poses, q_seed, raise_m: float = 0.15) -> list[np.n
     return out
 
 
+def plan_return_home(arm_carry: ArmModel, q_from: np.ndarray, q_home: np.ndarray, limits: MotionLimits, carry_tilt,
+                     carried: Segment, q_lift: np.ndarray) -> list[Segment]:
+    """From the pre-handover pose home, planned holding the object (a failed handover takes
+    it back): straight home; or, when that cannot be planned, back along ``carried`` (the
+    carry to the person, from ``q_lift`` to ``q_from``: clear, the same path with the same
+    object) and home from above the table, the easier problem. The carry's tilt limit is
+    kept where it can be, and the segment's notes say where it is not."""
+
+    def home_from(q: np.ndarray) -> Segment:
+        try:
+            return plan_transit(arm_carry, "return home", q, q_home, limits, tilt=carry_tilt)
+        except PlanningError:
+            if carry_tilt is None:
+                raise
+            # Home is mostly travelled empty (after a handover); only a failed one carries the
+            # object back, and then it may twist in the grip.
+            seg = plan_transit(arm_carry, "return home", q, q_home, limits)
+            seg.notes["tilt"] = "not kept: a failed handover's object may twist in the grip on the way home"
+            return seg
+
+    try:
+        return [home_from(q_from)]
+    except PlanningError as direct:
+        try:
+            return [reversed_segment(carried, "return home: the carry reversed"), home_from(q_lift)]
+        except PlanningError:
+            raise direct from None
+
+
 def plan_handover_motion(
     *,
     mounting,
@@ -190,18 +219,27 @@ def plan_handover_motion(
     r, final, tried = None, None, []
     handover_branch = arm_carry.branch(ik["handover"])
     handover_branch = None if handover_branch is None else (handover_branch,)
-    for option in options[: config.approach_tries]:
+    # Every line's start is tried in closed form (cheap); the numerical IK and the
+    # straight-line plan, which cost tens of milliseconds each, only for the first
+    # ``approach_tries`` lines that get that far: the best-ranked lines often share one
+    # unreachable region (all along the palm's normal, into the person's forearm).
+    numerical, planned = 0, 0
+    for option in options:
+        if planned >= config.approach_tries:
+            break
         X_prehand = np.array(X_WG_handover, float)
         X_prehand[:3, 3] += option.direction_W * option.distance_m
         # Closed-form on the handover's arm branch first (so the final approach is a short
         # move on one branch), then the numerical IK from the handover's joints.
         r = arm_carry.solve_ik_nearest(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m,
                                        branches=handover_branch)
-        if not r.success:
+        if not r.success and numerical < config.approach_tries:
+            numerical += 1
             r = arm_carry.solve_ik(X_prehand, ik["handover"], min_distance_m=lim.min_clearance_m)
         if not r.success:
             tried.append("no IK at its start")
             continue
+        planned += 1
         try:
             # Into the hand: the object enters the receiver's grasp, so only the robot
             # itself is checked against the hand (arm_empty).
@@ -242,23 +280,16 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     back = reversed_segment(segments[-1], "retreat from the hand")
     # Home as if still carrying the object: a failed handover takes it back this way.
-    try:
-        home = plan_transit(arm_carry, "return home", r.q, q_home, lim, tilt=carry_tilt)
-    except PlanningError:
-        if carry_tilt is None:
-            raise
-        # Home is mostly travelled empty (after a handover); only a failed one carries the
-        # object back, and then it may twist in the grip: said in the segment's notes.
-        home = plan_transit(arm_carry, "return home", r.q, q_home, lim)
-        home.notes["tilt"] = "not kept: a failed handover's object may twist in the grip on the way home"
-    home = limit_speed_near(arm_carry, home, hand_center_W, lim)
+    carried = next(seg for seg in segments if seg.name == "carry to the person")
+    home_segments = plan_return_home(arm_carry, r.q, q_home, lim, carry_tilt, carried, q_lift)
+    home_segments = [limit_speed_near(arm_carry, seg, hand_center_W, lim) for seg in home_segments]
     timings["retreat"] = time.perf_counter() - t0
-    retreat, retreat_spans = concatenate([back, home])
+    retreat, retreat_spans = concatenate([back, *home_segments])
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
-    near_speed = max(s.max_tcp_speed_near_hand_m_s for s in segments + [back, home])
-    clearances = [s.min_clearance_m for s in segments + [back, home] if np.isfinite(s.min_clearance_m)]
+    near_speed = max(s.max_tcp_speed_near_hand_m_s for s in segments + [back, *home_segments])
+    clearances = [s.min_clearance_m for s in segments + [back, *home_segments] if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(
         delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,

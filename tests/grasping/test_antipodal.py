@@ -93,3 +93,17 @@ def test_judging_a_seed_s_grasps_together_gives_what_judging_each_alone_does(mon
     assert together.ok.sum() == len(grasps)
     for field in ("X_OG", "width_m", "quality", "contact_points_O_m", "contact_patch_radius_m"):
         assert np.allclose(getattr(together, field), getattr(alone, field), atol=1e-12), field
+
+
+def test_a_blade_held_by_its_thin_edges_is_refused_and_a_handle_of_the_same_width_is_not():
+    # From above, closing across 24 mm: on a 2 mm blade lying flat the pads press on an
+    # edge (they flipped a knife's blade out in the simulation); a 16 mm handle is a face.
+    gripper = GripperGeometry.for_mounting("inward")
+    X = np.diag([1.0, -1.0, -1.0, 1.0])  # approach down (-z), closing along x
+    for height, thin in ((0.002, True), (0.016, False)):
+        cloud = _box_cloud([0.024, 0.10, height], n=6000)
+        X[:3, 3] = [0.0, 0.0, height / 2 + gripper.pad_half_z_m - 0.004]  # the pads reach below the middle
+        ev = evaluate_grasps(X[None], cloud, gripper)
+        assert ev.ok[0] != thin, ev.reason[0]
+        if thin:
+            assert "too thin" in ev.reason[0]

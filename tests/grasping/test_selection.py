@@ -48,7 +48,7 @@ def test_hand_clearance_is_measured_to_every_hand_vertex():
     assert not result.feasible and "clears the hand" in result.reason
 
 
-@pytest.mark.parametrize("object_id", ["knife", "hammer", "eyeglasses", "toothbrush"])
+@pytest.mark.parametrize("object_id", ["screwdriver", "pincer", "hammer", "eyeglasses", "toothbrush"])
 def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id):
     obj = load_object(object_id)
     for side in ("left", "right"):
@@ -65,6 +65,17 @@ def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id
         assert result.num_candidates >= 1
 
 
+def test_a_knife_lying_flat_is_not_held_by_its_blade_s_edges():
+    # Its handle is the receiver's; the robot's grasps left are on the 2 mm blade's edges,
+    # which the pads flip out of (grasp_kernel.judge_grasps): no grasp, and the count says why.
+    obj = load_object("knife")
+    imagined = prior_imagined_hand(obj, "right")
+    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
+    sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
+    assert not sel.feasible
+    assert sel.rejected.get("contacts on an edge too thin to press on squarely", 0) >= 10
+
+
 def test_no_fitting_grasp_says_width():
     obj = load_object("can")  # 66 mm: nothing fits the inward mounting's 1-39 mm
     imagined = prior_imagined_hand(obj, "right")
@@ -75,7 +86,7 @@ def test_no_fitting_grasp_says_width():
 
 
 def test_a_hand_no_grasp_can_clear_says_clearance():
-    obj = load_object("knife")
+    obj = load_object("screwdriver")
     imagined = prior_imagined_hand(obj, "right")
     config = SelectionConfig(min_clearance_m=0.5)  # nothing clears a hand by half a metre
     real = sample_receiving_hand(0, side="right")

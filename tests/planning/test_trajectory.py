@@ -113,3 +113,35 @@ def test_a_tilt_limit_keeps_the_carry_in_the_orientations_the_grip_holds(world):
     assert worst_tilt(plan_transit(arm, "free", q_start, q_goal)) > 0.1
     limit = CarryTiltLimit(np.array([1.0, 0.0, 0.0]), 0.05)
     assert worst_tilt(plan_transit(arm, "level", q_start, q_goal, tilt=limit)) <= 0.05 + 0.02
+
+
+def test_when_home_cannot_be_planned_from_the_hand_the_object_goes_back_the_way_it_came(world, monkeypatch):
+    from handover.planning import handover_motion
+
+    arm, _, _, q_goal = world
+    limits = MotionLimits()
+    q_lift = HOME + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    carried = plan_transit(arm, "carry to the person", q_lift, q_goal, limits)
+    real = handover_motion.plan_transit
+
+    def blocked_from_the_hand(arm_, name, q_from, q_to, limits_, **kw):
+        if np.allclose(q_from, q_goal):
+            raise PlanningError(name, "no collision-free trajectory: trajectory optimisation did not converge")
+        return real(arm_, name, q_from, q_to, limits_, **kw)
+
+    monkeypatch.setattr(handover_motion, "plan_transit", blocked_from_the_hand)
+    back, home = handover_motion.plan_return_home(arm, q_goal, HOME, limits, None, carried, q_lift)
+    assert back.name == "return home: the carry reversed" and home.name == "return home"
+    _, q_back = dense_samples(back.trajectory, 0.01)
+    _, q_carry = dense_samples(carried.trajectory, 0.01)
+    np.testing.assert_allclose(q_back[:, 0], q_goal, atol=1e-6)
+    np.testing.assert_allclose(q_back[:, -1], q_lift, atol=1e-6)
+    np.testing.assert_allclose(q_back[:, ::-1], q_carry, atol=1e-6)  # the same path, backwards
+    _, q_home = dense_samples(home.trajectory, 0.01)
+    np.testing.assert_allclose(q_home[:, -1], HOME, atol=1e-4)
+
+    # Nothing works: the error is the direct attempt's, from the hand.
+    monkeypatch.setattr(handover_motion, "plan_transit",
+                        lambda arm_, name, *a, **kw: (_ for _ in ()).throw(PlanningError(name, f"blocked ({name})")))
+    with pytest.raises(PlanningError, match="return home"):
+        handover_motion.plan_return_home(arm, q_goal, HOME, limits, None, carried, q_lift)
