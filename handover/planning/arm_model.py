@@ -44,6 +44,9 @@ def _nearest_turn(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     return q_ref + (np.asarray(q) - q_ref + np.pi) % (2 * np.pi) - np.pi
 
 
+DISTANCE_QUERY_RANGE_M = 0.10  # distances beyond this are reported as this (see ArmModel._min_distance)
+
+
 @dataclass(frozen=True)
 class IkResult:
     q: np.ndarray | None
@@ -232,7 +235,12 @@ class ArmModel:
 
     @staticmethod
     def _min_distance(query) -> float:
-        return min((p.distance for p in query.ComputeSignedDistancePairwiseClosestPoints(0.5)), default=0.5)
+        """The smallest signed distance, or ``DISTANCE_QUERY_RANGE_M`` when nothing is that
+        close: every check compares it with a margin of a centimetre or two, and a query
+        out to half a metre returned a thousand pairs (a carried object near the hand's
+        spheres: 6 ms a configuration; out to 10 cm, a few and 0.05 ms)."""
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(DISTANCE_QUERY_RANGE_M)
+        return min((p.distance for p in pairs), default=DISTANCE_QUERY_RANGE_M)
 
     def path_min_distance_m(self, q_from: np.ndarray, q_to: np.ndarray, max_step_rad: float = 0.03) -> float:
         """Smallest robot-world distance along the straight joint-space segment."""

@@ -197,8 +197,8 @@ def plan_handover_motion(
 
     segments: list[Segment] = []
     t0 = time.perf_counter()
-    hover = _waypoints(arm_free, [X_pre], ik["pre-grasp"])
-    segments.append(plan_transit(arm_free, "to pre-grasp", q_start, ik["pre-grasp"], lim, via_candidates=(None, *hover)))
+    segments.append(plan_transit(arm_free, "to pre-grasp", q_start, ik["pre-grasp"], lim,
+                                 via_candidates=lambda: (None, *_waypoints(arm_free, [X_pre], ik["pre-grasp"]))))
     timings["to_pregrasp"] = time.perf_counter() - t0
     approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp, lim,
                              tcp_speed_m_s=config.pick_approach_speed_m_s, check=False, min_distance_m=None)
@@ -258,10 +258,10 @@ def plan_handover_motion(
     mid = np.array(X_prehand)
     mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
     mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
-    carry_via = _waypoints(arm_carry, [mid, X_lift], r.q)
+
     # Carrying: gentler accelerations, so the grip does not have to fight the object's inertia.
     carry_limits = dataclasses.replace(lim, acceleration_rad_s2=config.carry_acceleration_rad_s2)
-    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=(None, *carry_via),
+    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=lambda: (None, *_waypoints(arm_carry, [mid, X_lift], r.q)),
                          tilt=carry_tilt)
     timings["carry"] = time.perf_counter() - t0
     segments.append(carry)

@@ -101,14 +101,16 @@ def plan_transit(
     q_goal: np.ndarray,
     limits: MotionLimits = MotionLimits(),
     *,
-    via_candidates: tuple = (None,),
+    via_candidates=(None,),
     num_control_points: int = 10,
     collision_samples: tuple[int, ...] = (20, 40),
     max_duration_s: float = 6.0,
     tilt=None,
 ) -> Segment:
-    """A collision-free, short transit from rest to rest (KTO + SNOPT). Seeds, in turn:
-    the straight joint path, then one through each IK waypoint of ``via_candidates``;
+    """A collision-free, short transit from rest to rest: the straight joint path when it
+    is clear (``direct_transit``); else KTO + SNOPT, seeded in turn by the straight joint
+    path, then one through each IK waypoint of ``via_candidates`` (or of what it returns,
+    when it is a function: waypoints cost an IK solve each, spent only when needed);
     collision constraints at ``collision_samples`` path points, more when the dense check
     after solving finds the sparse ones missed something. ``tilt`` (a
     ``pick.CarryTiltLimit``): the TCP keeps to the orientations in which the grip holds
@@ -120,8 +122,12 @@ def plan_transit(
             a, b, dist = arm.closest_pairs(q, 1)[0]
             raise PlanningError(name, f"the {label} configuration is only {dist * 1000:.1f} mm from the world "
                                       f"({a} and {b}; needs {limits.min_clearance_m * 1000:.0f} mm)")
+    direct = direct_transit(arm, name, q_start, q_goal, limits, tilt)
+    if direct is not None:
+        direct.solve_s = time.perf_counter() - t0
+        return direct
     failures = []
-    for q_via in via_candidates:
+    for q_via in (via_candidates() if callable(via_candidates) else via_candidates):
         warm = None
         for samples in collision_samples:
             try:
@@ -139,6 +145,51 @@ def plan_transit(
             seg.notes = {"attempts": len(failures) + 1}
             return seg
     raise PlanningError(name, "no collision-free trajectory: " + "; ".join(dict.fromkeys(failures)))
+
+
+def rest_to_rest_profile(q_start: np.ndarray, q_goal: np.ndarray, limits: MotionLimits) -> PiecewisePolynomial:
+    """The straight joint path from rest to rest in the least time the limits allow: a
+    trapezoidal (or triangular) speed profile along it, as the UR controller's own joint
+    moves are; each piece is a quadratic, reproduced exactly by a cubic Hermite."""
+    q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
+    dq = q_goal - q_start
+    span = np.maximum(np.abs(dq), 1e-12)
+    v = float(np.min(limits.velocity_rad_s / span))  # of the path parameter s in [0, 1]
+    a = float(np.min(limits.acceleration_rad_s2 / span))
+    if v * v / a >= 1.0:  # never reaches full speed
+        t1 = math.sqrt(1.0 / a)
+        times, s, s_dot = [0.0, t1, 2.0 * t1], [0.0, 0.5, 1.0], [0.0, a * t1, 0.0]
+    else:
+        t1 = v / a
+        s1 = 0.5 * a * t1 * t1
+        t2 = t1 + (1.0 - 2.0 * s1) / v
+        times, s, s_dot = [0.0, t1, t2, t2 + t1], [0.0, s1, 1.0 - s1, 1.0], [0.0, v, v, 0.0]
+    s, s_dot = np.asarray(s), np.asarray(s_dot)
+    return PiecewisePolynomial.CubicHermite(times, q_start[:, None] + dq[:, None] * s, dq[:, None] * s_dot)
+
+
+def direct_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_goal: np.ndarray, limits: MotionLimits = MotionLimits(),
+                   tilt=None, max_step_rad: float = 0.01) -> Segment | None:
+    """The straight joint path (``rest_to_rest_profile``) when it needs no optimising: it
+    keeps ``min_clearance_m`` from the world (the margin the optimiser keeps), and the
+    carried object's tilt limit, at every ``max_step_rad`` of joint travel (about a
+    centimetre at the tool). Most transits over an open table are such a path, and
+    checking it costs tens of milliseconds where the trajectory optimisation costs a
+    second. None when it does not."""
+    q_start, q_goal = np.asarray(q_start, float), np.asarray(q_goal, float)
+    travel = float(np.max(np.abs(q_goal - q_start)))
+    if travel < 1e-9:
+        return None
+    clear = math.inf
+    for s in np.linspace(0.0, 1.0, int(math.ceil(travel / max_step_rad)) + 1):
+        q = q_start + s * (q_goal - q_start)
+        distance, fold = arm.clearances_m(q)
+        clear = min(clear, distance)
+        if distance < limits.min_clearance_m or fold < limits.min_clearance_m:
+            return None
+        if tilt is not None and abs(float(arm.tcp_pose(q)[2, :3] @ tilt.u_G)) > tilt.max_cos:
+            return None
+    return Segment(name, rest_to_rest_profile(q_start, q_goal, limits), 0.0, clear, notes={"attempts": 1, "path": "direct"})
 
 
 class _SolveFailed(RuntimeError):
