@@ -145,3 +145,29 @@ def test_when_home_cannot_be_planned_from_the_hand_the_object_goes_back_the_way_
                         lambda arm_, name, *a, **kw: (_ for _ in ()).throw(PlanningError(name, f"blocked ({name})")))
     with pytest.raises(PlanningError, match="return home"):
         handover_motion.plan_return_home(arm, q_goal, HOME, limits, None, carried, q_lift)
+
+
+def test_a_clear_straight_joint_path_is_used_as_is_at_the_fastest_profile_the_limits_allow(world):
+    from handover.planning.pick import CarryTiltLimit
+    from handover.planning.trajectory import direct_transit
+
+    arm, _, _, q_goal = world
+    limits = MotionLimits()
+    seg = direct_transit(arm, "transit", HOME, q_goal, limits)
+    assert seg is not None and seg.notes["path"] == "direct"
+    ts, qs = dense_samples(seg.trajectory, 0.002)
+    np.testing.assert_allclose(qs[:, 0], HOME, atol=1e-9)
+    np.testing.assert_allclose(qs[:, -1], q_goal, atol=1e-9)
+    # On the line between its ends, everywhere.
+    s = (qs - HOME[:, None]).T @ (q_goal - HOME) / np.sum((q_goal - HOME) ** 2)
+    np.testing.assert_allclose(qs, HOME[:, None] + np.outer(q_goal - HOME, s), atol=1e-9)
+    v = np.diff(qs, axis=1) / np.diff(ts)
+    a = np.diff(v, axis=1) / np.diff(ts)[1:]
+    share = np.max(np.abs(v) / limits.velocity_rad_s[:, None])
+    assert share <= 1.001 and np.max(np.abs(a)) <= limits.acceleration_rad_s2 * 1.01
+    # The fastest: the binding joint reaches its speed limit or accelerates all the way.
+    assert share > 0.99 or np.isclose(seg.duration_s, 2 * np.sqrt(np.max(np.abs(q_goal - HOME)) / limits.acceleration_rad_s2), rtol=0.01)
+    assert min(arm.min_distance_m(q) for q in qs.T[::10]) >= limits.min_clearance_m
+    # A tilt limit the straight path breaks: the optimiser's problem, not this one's.
+    tcp_z = arm.tcp_pose(HOME)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    assert direct_transit(arm, "transit", HOME, q_goal, limits, tilt=CarryTiltLimit(u_G=tcp_z, max_cos=0.5)) is None
