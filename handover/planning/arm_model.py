@@ -354,6 +354,11 @@ class ArmModel:
         fold = min(query.ComputeSignedDistancePairClosestPoints(a, b).distance for a, b in self._fold_pairs)
         return self._min_distance(query), fold
 
+    def clearances_and_tcp(self, q_arm: np.ndarray) -> tuple[float, float, np.ndarray]:
+        """``clearances_m`` and ``tcp_pose`` at q, setting the arm's pose once."""
+        distance, fold = self.clearances_m(q_arm)
+        return distance, fold, self.tcp_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
+
     def closest_pairs(self, q_arm: np.ndarray, count: int = 3) -> list[tuple[str, str, float]]:
         """The ``count`` closest (geometry, geometry, distance) pairs at q: what a failed
         clearance check ran into."""

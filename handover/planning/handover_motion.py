@@ -255,13 +255,17 @@ def plan_handover_motion(
         raise PlanningError("pre-handover", f"no final approach into the hand ({why})")
     timings["approach"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    mid = np.array(X_prehand)
-    mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
-    mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
+
+    def carry_via_candidates():
+        # Over the middle of the way, and above the lift: detours for the optimiser's seeds.
+        mid = np.array(X_prehand)
+        mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
+        mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
+        return (None, *_waypoints(arm_carry, [mid, X_lift], r.q))
 
     # Carrying: gentler accelerations, so the grip does not have to fight the object's inertia.
     carry_limits = dataclasses.replace(lim, acceleration_rad_s2=config.carry_acceleration_rad_s2)
-    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=lambda: (None, *_waypoints(arm_carry, [mid, X_lift], r.q)),
+    carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=carry_via_candidates,
                          tilt=carry_tilt)
     timings["carry"] = time.perf_counter() - t0
     segments.append(carry)
@@ -288,8 +292,9 @@ def plan_handover_motion(
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
-    near_speed = max(s.max_tcp_speed_near_hand_m_s for s in segments + [back, *home_segments])
-    clearances = [s.min_clearance_m for s in segments + [back, *home_segments] if np.isfinite(s.min_clearance_m)]
+    moves = segments + [back, *home_segments]
+    near_speed = max(s.max_tcp_speed_near_hand_m_s for s in moves)
+    clearances = [s.min_clearance_m for s in moves if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(
         delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,

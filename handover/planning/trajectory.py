@@ -72,6 +72,19 @@ def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     return ts, np.column_stack([traj.value(t).ravel()[:6] for t in ts])
 
 
+def path_clearances(arm: ArmModel, qs: np.ndarray, tilt=None) -> tuple[float, float, float]:
+    """Along the arm configurations ``qs`` (6, N): the smallest clearance to the world, the
+    smallest between wrist 1 and the gripper, and the carried object's worst |cos| against
+    ``tilt`` (a ``pick.CarryTiltLimit``; 0 without one): the dense check's figures."""
+    clear, fold, worst = math.inf, math.inf, 0.0
+    for q in np.asarray(qs, float).T:
+        distance, folded, X_WG = arm.clearances_and_tcp(q)
+        clear, fold = min(clear, distance), min(fold, folded)
+        if tilt is not None:
+            worst = max(worst, abs(float(X_WG[2, :3] @ tilt.u_G)))
+    return clear, fold, worst
+
+
 def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=None) -> float:
     """Dense check: joint limits, clearance and the carried object's tilt
     (``tilt``: a ``pick.CarryTiltLimit``, or None); returns the smallest clearance (m)."""
@@ -79,18 +92,15 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=Non
     lo, hi = arm.q_lower[:6], arm.q_upper[:6]
     if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
         raise PlanningError(name, "joint limits exceeded")
-    clear, fold = np.min([arm.clearances_m(q) for q in qs.T], axis=0)
-    clear, fold = float(clear), float(fold)
+    clear, fold, worst = path_clearances(arm, qs, tilt)
     if clear < limits.check_clearance_m:
         raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
                                   f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
     if fold < limits.check_clearance_m:
         raise PlanningError(name, f"wrist 1 folds onto the gripper ({fold * 1000:.1f} mm apart)")
-    if tilt is not None:
-        worst = max(abs(float(arm.tcp_pose(q)[2, :3] @ tilt.u_G)) for q in qs.T)
-        if worst > tilt.max_cos + 0.02:  # the sparse constraints hold to the solver's tolerance
-            raise PlanningError(name, f"the dense check found the object tilted past what the grip holds "
-                                      f"(|cos| {worst:.2f}, at most {tilt.max_cos:.2f})")
+    if tilt is not None and worst > tilt.max_cos + 0.02:  # the sparse constraints hold to the solver's tolerance
+        raise PlanningError(name, f"the dense check found the object tilted past what the grip holds "
+                                  f"(|cos| {worst:.2f}, at most {tilt.max_cos:.2f})")
     return clear
 
 
@@ -180,15 +190,10 @@ def direct_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_goal: np.nda
     travel = float(np.max(np.abs(q_goal - q_start)))
     if travel < 1e-9:
         return None
-    clear = math.inf
-    for s in np.linspace(0.0, 1.0, int(math.ceil(travel / max_step_rad)) + 1):
-        q = q_start + s * (q_goal - q_start)
-        distance, fold = arm.clearances_m(q)
-        clear = min(clear, distance)
-        if distance < limits.min_clearance_m or fold < limits.min_clearance_m:
-            return None
-        if tilt is not None and abs(float(arm.tcp_pose(q)[2, :3] @ tilt.u_G)) > tilt.max_cos:
-            return None
+    s = np.linspace(0.0, 1.0, int(math.ceil(travel / max_step_rad)) + 1)
+    clear, fold, worst = path_clearances(arm, q_start[:, None] + np.outer(q_goal - q_start, s), tilt)
+    if min(clear, fold) < limits.min_clearance_m or (tilt is not None and worst > tilt.max_cos):
+        return None
     return Segment(name, rest_to_rest_profile(q_start, q_goal, limits), 0.0, clear, notes={"attempts": 1, "path": "direct"})
 
 

@@ -32,18 +32,22 @@ class TwoFG7SimController(LeafSystem):
         self.DeclareVectorOutputPort("state_measured", 2, self._calc_measured,
                                      {self.input_port_ticket(self._state.get_index())})
 
+    def _finger_travel(self, context) -> float:
+        """The fingers' mean travel now (the profile follows them both)."""
+        return float(np.mean(self._state.Eval(context)[:2]))
+
     def _target_now(self, context) -> float:
         """The profile's target; where the fingers are before the simulation initialises it."""
         target = context.get_discrete_state(self._target).GetAtIndex(0)
-        return float(np.mean(self._state.Eval(context)[:2])) if np.isnan(target) else target
+        return self._finger_travel(context) if np.isnan(target) else target
 
     def _start_target(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._target).SetAtIndex(0, float(np.mean(self._state.Eval(context)[:2])))
+        discrete_state.get_mutable_vector(self._target).SetAtIndex(0, self._finger_travel(context))
 
     def _update_target(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._target).SetAtIndex(0, two_fg7.profile_travel_m(
             self._target_now(context), self._width.Eval(context)[0], self._period_s, self._geometry,
-            float(np.mean(self._state.Eval(context)[:2])), self._force.Eval(context)[0], self._gains))
+            self._finger_travel(context), self._force.Eval(context)[0], self._gains))
 
     def _calc_force(self, context, output: BasicVector):
         x = self._state.Eval(context)
