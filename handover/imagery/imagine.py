@@ -29,6 +29,7 @@ from handover.imagery.networks import ContactCVAE, HandDenoiser, NetworkConfig, 
 from handover.imagery.refine import RefineConfig, refine_hands
 from handover.imagery.texts import embed_texts, hand_in_text
 from handover.imagery.train import default_checkpoint
+from handover.torch_threads import torch_threads
 from handover.types import Hand, HandPose, Imagination, ImaginedHand, ObjectPointCloud, ReceivingGraspType
 
 DEFAULT_SAMPLING_STEPS = 8
@@ -94,7 +95,7 @@ class HandImaginer:
     """The trained CVAE and denoiser with their sampler and refiner (CPU, float32)."""
 
     def __init__(self, checkpoint: dict, path: Path | None = None, sampling_steps: int = DEFAULT_SAMPLING_STEPS,
-                 refine: RefineConfig = RefineConfig(), oversample: float = 2.0):
+                 refine: RefineConfig = RefineConfig(), oversample: float = 2.0, num_threads: int = 1):
         net_cfg = NetworkConfig(**checkpoint["train_config"]["network"])
         self.train_config = checkpoint["train_config"]
         self.trained_objects = tuple(checkpoint["trained_objects"])
@@ -110,6 +111,7 @@ class HandImaginer:
         self.sampling_steps = sampling_steps
         self.refine_config = refine
         self.oversample = float(oversample)
+        self.num_threads = num_threads  # small batches gain little from more, and the answer would depend on it
         self.path = path
 
     @classmethod
@@ -123,7 +125,6 @@ class HandImaginer:
 
     # ------------------------------------------------------------------------------
 
-    @torch.no_grad()
     def imagine(
         self,
         task: str,
@@ -136,7 +137,13 @@ class HandImaginer:
     ) -> Imagination:
         """K imagined hands for ``task`` around ``cloud`` (object frame). ``grasp_type``
         is the receiving type to imagine (the perceived hand's, when known); without one
-        the samples cycle through the three types."""
+        the samples cycle through the three types. Torch runs on ``num_threads`` threads
+        whatever the machine has, so a seed gives the same hands everywhere."""
+        with torch_threads(self.num_threads):
+            return self._imagine(task, cloud, samples, seed, perceived_side, grasp_type, refine)
+
+    @torch.no_grad()
+    def _imagine(self, task, cloud, samples, seed, perceived_side, grasp_type, refine) -> Imagination:
         t_start = time.perf_counter()
         if not isinstance(samples, int) or samples < 1:
             raise ImageryInputError(f"samples must be a positive integer, got {samples!r}")

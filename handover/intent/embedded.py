@@ -84,9 +84,13 @@ class MiniLMEncoder:
         self._model = AutoModel.from_pretrained(str(self.model_dir), local_files_only=True).eval()
 
     def encode(self, texts: list[str], batch_size: int = 64) -> np.ndarray:
+        """Unit embeddings (N, 384), on one thread: summed over two, the last bits differ,
+        and the imagined hands seeded from them (refined iteratively) with them."""
+        from handover.torch_threads import torch_threads
+
         torch = self._torch
         out = []
-        with torch.inference_mode():
+        with torch.inference_mode(), torch_threads(1):
             for start in range(0, len(texts), batch_size):
                 batch = self._tokenizer(texts[start : start + batch_size], padding=True, truncation=True,
                                         max_length=128, return_tensors="pt")

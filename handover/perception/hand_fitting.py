@@ -46,6 +46,7 @@ from handover.hand import rotations as rot
 from handover.hand import skeleton as sk
 from handover.hand.model import get_hand_model
 from handover.hand.receiving import finger_preset
+from handover.torch_threads import torch_threads
 from handover.types import Hand, HandPose, ReceivingGraspType
 
 PRESETS: tuple[ReceivingGraspType, ...] = (
@@ -487,13 +488,8 @@ def fit_hand(points_W_m: np.ndarray, camera_positions_W_m: np.ndarray, config: F
         raise ValueError(f"fit_hand needs at least 10 points as an (N, 3) array, got shape {pts.shape}")
     if not np.isfinite(pts).all():
         raise ValueError("fit_hand: points contain NaN or inf")
-    threads = torch.get_num_threads()
-    torch.set_num_threads(max(1, config.num_threads))
-    try:
-        with torch.enable_grad():
-            return _fit(pts, cams, config)
-    finally:
-        torch.set_num_threads(threads)
+    with torch_threads(config.num_threads), torch.enable_grad():
+        return _fit(pts, cams, config)
 
 
 def _fit(pts: np.ndarray, cams: np.ndarray, cfg: FitConfig) -> FitResult:

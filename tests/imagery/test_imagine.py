@@ -44,6 +44,29 @@ def test_imagined_hands_are_the_side_asked_valid_and_touch_the_object(imaginer, 
     np.testing.assert_allclose(again.hands[0].keypoints_O_m, result.hands[0].keypoints_O_m, atol=1e-6)
 
 
+def test_a_seed_gives_the_same_hands_whatever_threads_torch_was_given(imaginer):
+    import torch
+
+    cloud = load_object("bowl").sample_point_cloud(1024, 0)
+    task = "Pass the bowl to the left hand of human"
+    from handover.imagery.texts import _embed_one
+
+    before = torch.get_num_threads()
+    try:
+        # The task's embedding is cached per process: each run computes its own.
+        _embed_one.cache_clear()
+        torch.set_num_threads(1)
+        one = imaginer.imagine(task, cloud, samples=2, seed=18)
+        _embed_one.cache_clear()
+        torch.set_num_threads(2)
+        two = imaginer.imagine(task, cloud, samples=2, seed=18)
+        assert torch.get_num_threads() == 2  # left as the caller set it
+    finally:
+        torch.set_num_threads(before)
+    for a, b in zip(one.hands, two.hands):
+        np.testing.assert_array_equal(a.keypoints_O_m, b.keypoints_O_m)
+
+
 def test_receiving_type_is_honoured(imaginer):
     cloud = load_object("hammer").sample_point_cloud(1024, 0)
     r = imaginer.imagine("Pass the hammer to the right hand of human", cloud, samples=2, seed=1,
