@@ -38,6 +38,7 @@ import numpy as np
 from handover.imagery.imagine import make_imaginer
 from handover.multibody import instance_collision_geometries
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
+from handover.planning.handover_motion import TRAJECTORIES
 from handover.types import Hand, Stage
 
 ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
@@ -65,6 +66,7 @@ class EpisodeRecord:
     stages: dict = field(default_factory=dict)
     times_s: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
+    planning_s: dict = field(default_factory=dict)  # a planned episode's: "models", "ik", each of TRAJECTORIES, "total"
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -212,6 +214,9 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         "execution": (t_released - t_motion) if (t_motion is not None and t_released is not None) else float("nan"),
     })
     rec.times_s["computation"] = sum(rec.times_s[k] for k in ("intent", "imagination", "selection", "planning"))
+    answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
+    if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
+        rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     rec.checks = {"grip_creep_m": None if creep is None else creep[0], "grip_creep_deg": None if creep is None else creep[1],
                   "arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
@@ -339,6 +344,10 @@ def summarise(records: list[dict]) -> dict:
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
     for k in ("imagination", "planning", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
+    # Per trajectory (the "planning per trajectory"), over every planned episode.
+    per_trajectory = [r["planning_s"][name] for r in records for name in TRAJECTORIES if name in r.get("planning_s", {})]
+    out["median_planning_per_trajectory_s"] = float(np.median(per_trajectory)) if per_trajectory else float("nan")
+    out["planning_trajectories"] = len(per_trajectory)
     return out
 
 
@@ -413,6 +422,7 @@ def main_bench(argv=None) -> int:
         s = summary[ablation]
         print(f"{ablation}: success {s['success_rate'] * 100:.0f}% (S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
               f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
-              f"planning {s['median_planning_s']:.2f} s, execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
+              f"planning {s['median_planning_s']:.2f} s ({s['median_planning_per_trajectory_s']:.2f} s per trajectory over "
+              f"{s['planning_trajectories']}), execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
               f"failures {s['failures']}")
     return 0

@@ -48,6 +48,10 @@ class HandoverMotionConfig:
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
+# The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
+TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home")
+
+
 @dataclass
 class HandoverMotionPlan:
     """``delivery``: from the start to rest at the handover pose (gripper closing during
@@ -61,9 +65,15 @@ class HandoverMotionPlan:
     t_close_end_s: float
     q_handover: np.ndarray
     X_WG_handover: np.ndarray
-    planning_s: dict
+    planning_s: dict  # seconds: the shared set-up ("models", "ik"), each trajectory (TRAJECTORIES), "total"
     min_clearance_m: float
     max_tcp_speed_near_hand_m_s: float
+
+    @property
+    def trajectory_planning_s(self) -> dict[str, float]:
+        """The time each planned trajectory took (the issue's "planning per trajectory");
+        the reversed final approach out of the hand is free and not among them."""
+        return {name: self.planning_s[name] for name in TRAJECTORIES if name in self.planning_s}
 
     @property
     def delivery_s(self) -> float:
@@ -200,13 +210,17 @@ def plan_handover_motion(
     segments.append(plan_transit(arm_free, "to pre-grasp", q_start, ik["pre-grasp"], lim,
                                  via_candidates=lambda: (None, *_waypoints(arm_free, [X_pre], ik["pre-grasp"]))))
     timings["to_pregrasp"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp, lim,
                              tcp_speed_m_s=config.pick_approach_speed_m_s, check=False, min_distance_m=None)
+    timings["approach_object"] = time.perf_counter() - t0
     segments.append(approach)
     q_grasp = approach.trajectory.value(approach.trajectory.end_time()).ravel()
     segments.append(hold_segment("close", q_grasp, config.close_s))
+    t0 = time.perf_counter()
     lift = plan_straight(arm_carry, "lift", q_grasp, X_lift, lim, tcp_speed_m_s=config.pick_approach_speed_m_s,
                          check=False, min_distance_m=None)
+    timings["lift"] = time.perf_counter() - t0
     segments.append(lift)
     q_lift = lift.trajectory.value(lift.trajectory.end_time()).ravel()
     # The pre-handover pose: out along the line the object should come into the hand by
@@ -253,7 +267,7 @@ def plan_handover_motion(
         why = (f"{len(options)} lines clear of the fingers; the first {len(tried)} failed: " + "; ".join(sorted(set(tried)))
                if options else "every line into the hand runs the object through the fingers")
         raise PlanningError("pre-handover", f"no final approach into the hand ({why})")
-    timings["approach"] = time.perf_counter() - t0
+    timings["final_approach"] = time.perf_counter() - t0
     t0 = time.perf_counter()
 
     def carry_via_candidates():
@@ -287,7 +301,7 @@ def plan_handover_motion(
     carried = next(seg for seg in segments if seg.name == "carry to the person")
     home_segments = plan_return_home(arm_carry, r.q, q_home, lim, carry_tilt, carried, q_lift)
     home_segments = [limit_speed_near(arm_carry, seg, hand_center_W, lim) for seg in home_segments]
-    timings["retreat"] = time.perf_counter() - t0
+    timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
 
     close = next(s for s in spans if s[0] == "close")

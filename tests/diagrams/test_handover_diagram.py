@@ -105,3 +105,11 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_cup_over():
     assert summarise(records)["success_rate"] == 1.0, [(r["object_id"], r["hand"], r["failure"], r["reason"]) for r in records]
     for r in records:
         assert r["checks"]["receiver_holding_after"] and r["checks"]["grip_creep_m"] < 0.02
+    # The planner's figures travel with the record: each trajectory's time within the total.
+    from handover.planning.handover_motion import TRAJECTORIES
+
+    for r in records:
+        assert set(TRAJECTORIES) <= set(r["planning_s"])
+        assert sum(r["planning_s"][k] for k in TRAJECTORIES) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
+    summary = summarise(records)
+    assert summary["planning_trajectories"] == 2 * len(TRAJECTORIES) and summary["median_planning_per_trajectory_s"] > 0
