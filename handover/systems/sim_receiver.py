@@ -6,7 +6,9 @@ in; once the object is held still, touching the hand or within ``reach_m`` of it
 surface, the grip starts (a person closes on what has arrived in the hand: not on an
 object still sliding in past the fingers, and without waiting to be poked). Then the
 hand also moves to meet it: the arm closes the gap between the hand's surface and the
-object over ``meet_s``, as a person's hand meets an object held out to it.
+object over ``meet_s``, as a person's hand meets an object held out to it. An object
+held still a little way off (within ``open_reach_m``) for ``reach_out_after_s`` is reached
+for the same way: a person does not wait for the robot to push it into their fingers.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from handover.control.receiver import (
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
 # fingers' frozen targets (NaN while free), the arm's move to meet the object (3), and its
 # target once the hand holds the object and has met it (3; NaN until then) with the time
-# it was set.
+# it was set; then since when the object has been held still a little way off the hand.
 TOUCHED_AT, HOLDING, HELD_SINCE, OPENED_AT, FROZEN = 0, 1, 2, 3, 4
 
 
@@ -53,7 +55,7 @@ class SimulatedReceiverController(LeafSystem):
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
                  open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.04,
-                 geometry_digits: dict | None = None):
+                 geometry_digits: dict | None = None, reach_out_after_s: float = 0.5):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
@@ -67,7 +69,9 @@ class SimulatedReceiverController(LeafSystem):
         object palm first when the palm is within ``palm_meet_reach_m`` of it (a power grip
         closes the fingers against the palm: fingers alone push a handle out once the
         gripper lets go).
-        ``geometry_digits``: hand geometry -> the digit it belongs to ("palm" for the palm)."""
+        ``geometry_digits``: hand geometry -> the digit it belongs to ("palm" for the palm).
+        ``reach_out_after_s``: an object held still beyond ``reach_m`` but within
+        ``open_reach_m`` for this long is reached for (the hand meets it, then closes)."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -92,8 +96,10 @@ class SimulatedReceiverController(LeafSystem):
         self._meet = slice(FROZEN + n, FROZEN + n + 3)
         self._hold = slice(FROZEN + n + 3, FROZEN + n + 6)
         self._hold_since = FROZEN + n + 6
+        self._still_since = FROZEN + n + 7
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3),
-                                                                np.full(3, np.nan), [-1.0]]))
+                                                                np.full(3, np.nan), [-1.0, -1.0]]))
+        self._reach_out_after_s = reach_out_after_s
         self._open_reach_m = open_reach_m
         self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
         self._palm_meet_reach_m = palm_meet_reach_m
@@ -120,15 +126,25 @@ class SimulatedReceiverController(LeafSystem):
             palm |= hand_id in self._palm
         if x[OPENED_AT] < 0 and x[TOUCHED_AT] < 0 and (touching or self._gap_to_object(context, False, self._open_reach_m) is not None):
             x[OPENED_AT] = t  # the object comes into the hand: make way for it
-        if x[TOUCHED_AT] < 0 and self._object_still(context):
+        still = x[TOUCHED_AT] < 0 and self._object_still(context)
+        if still:
             # A person closes on what has arrived in the hand, not on an object still
             # sliding in past the fingers: the object held still, touching or within reach.
             gap = self._gap_to_object(context, require_still=False)  # still: checked above
+            if gap is None and not touching:
+                # Held still a little way off (the robot stopped short of the fingers): the
+                # person reaches for it once it has stayed there ``reach_out_after_s``.
+                gap = self._gap_to_object(context, False, self._open_reach_m)
+                x[self._still_since] = -1.0 if gap is None else t if x[self._still_since] < 0 else x[self._still_since]
+                if gap is not None and t - x[self._still_since] < self._reach_out_after_s:
+                    gap = None
             if gap is not None or touching:
                 x[TOUCHED_AT] = t
                 palm_gap = None if self._palm_P is None else self._gap_to_object(
                     context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
                 x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
+        if not still:
+            x[self._still_since] = -1.0
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object

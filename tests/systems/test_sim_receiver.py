@@ -95,3 +95,41 @@ def test_the_receiver_starts_closing_when_the_object_comes_within_reach_of_its_h
         assert (gap_W is not None) == expected, (gap, speed)
         if expected:
             assert np.allclose(gap_W, [0.0, 0.0, gap])
+
+
+def test_an_object_held_still_a_little_way_off_is_reached_for_after_a_moment():
+    """The robot stopped 5 cm short of the fingers: the person waits half a second (it
+    may still be coming), then reaches across the gap and starts to close."""
+    from pydrake.geometry import SceneGraph
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.systems.framework import DiagramBuilder
+
+    from handover.control.receiver import MEET_PRESS_M, ReceiverGrip
+    from handover.systems.sim_receiver import FROZEN, TOUCHED_AT, SimulatedReceiverController
+
+    n = len(receiver_hand.receiver_joints())
+    q = np.zeros(n)
+    hand_P = np.array([[0.0, 0.0, 0.0], [0.08, 0.0, 0.0]])
+    object_O = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])
+    builder = DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph())
+    controller = builder.AddSystem(SimulatedReceiverController(
+        ReceiverGrip(q, q), [], [], [], proximity=(0, hand_P, 1, object_O), reach_m=0.015, open_reach_m=0.10,
+        reach_out_after_s=0.5))
+    builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
+    for name in ("body_poses", "body_spatial_velocities", "hand_state"):
+        builder.ExportInput(controller.GetInputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("body_poses").FixValue(context, [RigidTransform([0.5, 0.0, 0.2]), RigidTransform([0.58, 0.0, 0.25])])
+    diagram.GetInputPort("body_spatial_velocities").FixValue(context, [SpatialVelocity(np.zeros(6))] * 2)
+    diagram.GetInputPort("hand_state").FixValue(context, np.zeros(2 * (n + 3)))
+    state = controller.GetMyContextFromRoot(context)
+    simulator.AdvanceTo(0.4)
+    assert state.get_discrete_state_vector().GetAtIndex(TOUCHED_AT) < 0  # not yet: it may still be coming
+    simulator.AdvanceTo(0.7)
+    x = state.get_discrete_state_vector().CopyToVector()
+    assert 0.5 <= x[TOUCHED_AT] <= 0.6
+    meet = x[FROZEN + n: FROZEN + n + 3]  # after the fingers' frozen targets, the move to meet it: across the gap and pressing on
+    assert np.allclose(meet, [0.0, 0.0, 0.05 + MEET_PRESS_M], atol=1e-9)
