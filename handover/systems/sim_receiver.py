@@ -135,9 +135,12 @@ class SimulatedReceiverController(LeafSystem):
                 # Held still a little way off (the robot stopped short of the fingers): the
                 # person reaches for it once it has stayed there ``reach_out_after_s``.
                 gap = self._gap_to_object(context, False, self._open_reach_m)
-                x[self._still_since] = -1.0 if gap is None else t if x[self._still_since] < 0 else x[self._still_since]
-                if gap is not None and t - x[self._still_since] < self._reach_out_after_s:
-                    gap = None
+                if gap is None:
+                    x[self._still_since] = -1.0
+                else:
+                    x[self._still_since] = t if x[self._still_since] < 0 else x[self._still_since]
+                    if t - x[self._still_since] < self._reach_out_after_s:
+                        gap = None  # it may still be coming
             if gap is not None or touching:
                 x[TOUCHED_AT] = t
                 palm_gap = None if self._palm_P is None else self._gap_to_object(
