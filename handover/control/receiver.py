@@ -144,6 +144,15 @@ def is_holding(palm_touching: bool, digits_touching: set[str] | None = None) -> 
     return "thumb" in digits and len(digits) >= 2
 
 
+def still_nearby_since(nearby: bool, since_s: float | None, t_s: float) -> float | None:
+    """Since when the object has been held still a little way off the hand (None: it is
+    not): a person reaches for it once it has stayed there a moment, not while it may
+    still be coming."""
+    if not nearby:
+        return None
+    return t_s if since_s is None else since_s
+
+
 OBJECT_STILL_M_S = 0.02  # slower than this the robot is holding the object out, not bringing it in
 MEET_PRESS_M = 0.008  # the hand meets the object and presses this far on (its collision capsules sit inside the skin)
 

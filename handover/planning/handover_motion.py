@@ -70,12 +70,6 @@ class HandoverMotionPlan:
     max_tcp_speed_near_hand_m_s: float
 
     @property
-    def trajectory_planning_s(self) -> dict[str, float]:
-        """The time each planned trajectory took (the issue's "planning per trajectory");
-        the reversed final approach out of the hand is free and not among them."""
-        return {name: self.planning_s[name] for name in TRAJECTORIES if name in self.planning_s}
-
-    @property
     def delivery_s(self) -> float:
         return float(self.delivery.end_time())
 
@@ -282,6 +276,7 @@ def plan_handover_motion(
     carry = plan_transit(arm_carry, "carry to the person", q_lift, r.q, carry_limits, via_candidates=carry_via_candidates,
                          tilt=carry_tilt)
     timings["carry"] = time.perf_counter() - t0
+    carry_index = len(segments)
     segments.append(carry)
     # A pause before the hand: the arm settles, so the guarded approach starts from a
     # still load on the flange (the carry's inertia shows there for a moment).
@@ -298,8 +293,7 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     back = reversed_segment(segments[-1], "retreat from the hand")
     # Home as if still carrying the object: a failed handover takes it back this way.
-    carried = next(seg for seg in segments if seg.name == "carry to the person")
-    home_segments = plan_return_home(arm_carry, r.q, q_home, lim, carry_tilt, carried, q_lift)
+    home_segments = plan_return_home(arm_carry, r.q, q_home, lim, carry_tilt, segments[carry_index], q_lift)
     home_segments = [limit_speed_near(arm_carry, seg, hand_center_W, lim) for seg in home_segments]
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])

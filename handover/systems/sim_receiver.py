@@ -29,6 +29,7 @@ from handover.control.receiver import (
     is_holding,
     meet_offset,
     settle_on_contact,
+    still_nearby_since,
 )
 
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
@@ -126,28 +127,22 @@ class SimulatedReceiverController(LeafSystem):
             palm |= hand_id in self._palm
         if x[OPENED_AT] < 0 and x[TOUCHED_AT] < 0 and (touching or self._gap_to_object(context, False, self._open_reach_m) is not None):
             x[OPENED_AT] = t  # the object comes into the hand: make way for it
+        # A person closes on what has arrived in the hand, not on an object still sliding in
+        # past the fingers: the object held still, touching or within reach; held still a
+        # little way off (the robot stopped short of the fingers), they reach for it once it
+        # has stayed there ``reach_out_after_s``.
         still = x[TOUCHED_AT] < 0 and self._object_still(context)
-        if still:
-            # A person closes on what has arrived in the hand, not on an object still
-            # sliding in past the fingers: the object held still, touching or within reach.
-            gap = self._gap_to_object(context, require_still=False)  # still: checked above
-            if gap is None and not touching:
-                # Held still a little way off (the robot stopped short of the fingers): the
-                # person reaches for it once it has stayed there ``reach_out_after_s``.
-                gap = self._gap_to_object(context, False, self._open_reach_m)
-                if gap is None:
-                    x[self._still_since] = -1.0
-                else:
-                    x[self._still_since] = t if x[self._still_since] < 0 else x[self._still_since]
-                    if t - x[self._still_since] < self._reach_out_after_s:
-                        gap = None  # it may still be coming
-            if gap is not None or touching:
-                x[TOUCHED_AT] = t
-                palm_gap = None if self._palm_P is None else self._gap_to_object(
-                    context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
-                x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
-        if not still:
-            x[self._still_since] = -1.0
+        gap = self._gap_to_object(context, require_still=False) if still else None  # still: checked here
+        far_gap = self._gap_to_object(context, False, self._open_reach_m) if still and gap is None and not touching else None
+        since = still_nearby_since(far_gap is not None, _time(x, self._still_since), t)
+        x[self._still_since] = -1.0 if since is None else since
+        if since is not None and t - since >= self._reach_out_after_s:
+            gap = far_gap
+        if still and (gap is not None or touching):
+            x[TOUCHED_AT] = t
+            palm_gap = None if self._palm_P is None else self._gap_to_object(
+                context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
+            x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object

@@ -83,3 +83,11 @@ def test_once_holding_the_arm_stops_pushing_and_presses_on_only_lightly():
     assert np.allclose(arm_offset(3.0, **args), hold + take)  # then taken
     # Without a hold target (a hand that never held), the meeting press stays.
     assert np.allclose(arm_offset(1.5, **{**args, "hold_W": None, "hold_since_s": None}), meet)
+
+
+def test_an_object_held_still_nearby_is_timed_from_when_it_stopped_there():
+    from handover.control.receiver import still_nearby_since
+
+    assert still_nearby_since(True, None, 2.0) == 2.0  # it stopped a little way off
+    assert still_nearby_since(True, 2.0, 2.4) == 2.0  # and stays there
+    assert still_nearby_since(False, 2.0, 2.5) is None  # moved on, or away: the wait starts again
