@@ -15,6 +15,19 @@ from typing import Literal
 import numpy as np
 
 
+class SharedValue:
+    """A stage's answer is a value: frozen, and never changed once made (a new answer is a
+    new object). Drake copies abstract state and output values at every update; a copy of
+    a value is the value itself, so the arrays, meshes and trajectories it carries are not
+    duplicated on every tick of the simulation."""
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+
 class Hand(str, enum.Enum):
     """Which of the receiver's hands."""
 
@@ -130,7 +143,7 @@ class HandFrame:
 
 
 @dataclass(frozen=True)
-class HandObservation:
+class HandObservation(SharedValue):
     """What hand perception reports from one RGB-D frame (world frame)."""
 
     found: bool
@@ -145,7 +158,7 @@ class HandObservation:
 
 
 @dataclass(frozen=True)
-class ImaginedHand:
+class ImaginedHand(SharedValue):
     """The receiving hand as imagined around the object, in the object's frame O."""
 
     side: Hand
@@ -157,7 +170,7 @@ class ImaginedHand:
 
 
 @dataclass(frozen=True)
-class Imagination:
+class Imagination(SharedValue):
     """The imagery stage's answer for one task: K imagined receiving hands around the
     object (its frame O), or why there are none.
 
@@ -192,7 +205,7 @@ class GraspObjectiveTerms:
 
 
 @dataclass(frozen=True)
-class GraspSelection:
+class GraspSelection(SharedValue):
     """The selected grasp for a handover, or why there is none."""
 
     feasible: bool
@@ -223,7 +236,7 @@ HandSource = Literal["utterance", "observed", "none"]
 
 
 @dataclass(frozen=True)
-class IntentResult:
+class IntentResult(SharedValue):
     """The intent stage's answer: the paper's task sentence, or a clarification question.
 
     ``task`` is "Pass the <object> to the <left|right> hand of human" when both the object
@@ -302,7 +315,7 @@ FINAL_APPROACH_SEGMENT = "approach the hand"
 
 
 @dataclass(frozen=True)
-class MotionPlanResult:
+class MotionPlanResult(SharedValue):
     """The motion planner's answer: the handover motion plan
     (``handover.planning.handover_motion.HandoverMotionPlan``) or the segment that could
     not be planned and why."""
@@ -332,7 +345,7 @@ class Stage(str, enum.Enum):
 
 
 @dataclass(frozen=True)
-class HandoverStatus:
+class HandoverStatus(SharedValue):
     """Where a handover stands: the stage, and once it has failed, at which stage and why.
     ``stage_times_s`` holds the simulated (or wall, on hardware) time each stage began;
     ``compute_s`` the wall time each computing stage took; ``released`` whether the
