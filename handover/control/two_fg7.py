@@ -33,13 +33,14 @@ class FingerServoGains:
 
 def clamp_force_limit_n(force_n: float) -> float:
     """The 2FG7 accepts 20-140 N (OnRobot datasheet); the servo never exceeds that range."""
-    return float(np.clip(force_n, *GRIP_FORCE_RANGE_N))
+    low, high = GRIP_FORCE_RANGE_N
+    return min(max(float(force_n), low), high)  # np.clip's result, without its overhead at 500 Hz
 
 
 def width_to_finger_travel_m(width_m: float, geometry: MountingGeometry) -> float:
     """Per-finger joint travel for a commanded width, clamped to the mounting's range."""
-    width = float(np.clip(width_m, geometry.min_width_m, geometry.max_width_m))
-    return float(np.clip((geometry.max_width_m - width) / 2.0, 0.0, FINGER_STROKE_M))
+    width = min(max(float(width_m), geometry.min_width_m), geometry.max_width_m)
+    return min(max((geometry.max_width_m - width) / 2.0, 0.0), FINGER_STROKE_M)
 
 
 def profile_travel_m(current_target_m: float, width_command_m: float, dt_s: float, geometry: MountingGeometry,
@@ -54,9 +55,9 @@ def profile_travel_m(current_target_m: float, width_command_m: float, dt_s: floa
     if (goal - finger_travel_m) * (current_target_m - finger_travel_m) < 0:
         current_target_m = finger_travel_m  # the command turned round: start from the fingers
     step = 0.5 * gains.gripping_speed_m_s * dt_s
-    target = current_target_m + np.clip(goal - current_target_m, -step, step)
+    target = current_target_m + min(max(goal - current_target_m, -step), step)
     lead = clamp_force_limit_n(force_limit_n) / gains.kp_n_per_m + 0.001
-    return float(np.clip(target, finger_travel_m - lead, finger_travel_m + lead))
+    return min(max(float(target), finger_travel_m - lead), finger_travel_m + lead)
 
 
 def finger_forces_n(
@@ -77,9 +78,9 @@ def finger_forces_n(
     """
     target = width_to_finger_travel_m(width_command_m, geometry) if target_travel_m is None else target_travel_m
     limit = clamp_force_limit_n(force_limit_n)
-    q = float(np.mean(q_m))
-    v = float(np.mean(v_m_s))
-    force = float(np.clip(gains.kp_n_per_m * (target - q) - gains.kd_n_s_per_m * v, -limit, limit))
+    q = (float(q_m[0]) + float(q_m[1])) / 2.0
+    v = (float(v_m_s[0]) + float(v_m_s[1])) / 2.0
+    force = min(max(gains.kp_n_per_m * (target - q) - gains.kd_n_s_per_m * v, -limit), limit)
     return np.array([force, force])
 
 

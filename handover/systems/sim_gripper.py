@@ -34,7 +34,8 @@ class TwoFG7SimController(LeafSystem):
 
     def _finger_travel(self, context) -> float:
         """The fingers' mean travel now (the profile follows them both)."""
-        return float(np.mean(self._state.Eval(context)[:2]))
+        q = self._state.Eval(context)
+        return (float(q[0]) + float(q[1])) / 2.0
 
     def _target_now(self, context) -> float:
         """The profile's target; where the fingers are before the simulation initialises it."""
