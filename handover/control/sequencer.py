@@ -49,8 +49,10 @@ class SequencerConfig:
     settle_s: float = 0.3  # after the retreat, before "done"
     empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
     max_tracking_error_rad: float = 0.25  # beyond this the arm has hit something: stop
-    # A protective stop on the flange force, as the UR controller's force limit does; below
-    # ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
+    # A protective stop on the external force at the flange, as the UR controller's force
+    # limit does (on the reading with the payload compensated: the tool's load at rest
+    # before the motion, and the carried object's weight once it is gripped, are not
+    # external); below ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
     max_flange_force_n: float = 80.0
     # The last approach into the hand is guarded: when the hand pushes back (the flange
     # force departs this far from the carried load at rest) the arm stops there and waits
@@ -134,6 +136,7 @@ class _Memory:
     approach_samples: list = field(default_factory=list)
     retreat_offset_s: float = 0.0  # where the retreat starts: later when the hand stopped the approach
     t_touch_start: float | None = None
+    wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
 
     @property
     def touched_early_s(self) -> float | None:
@@ -182,6 +185,22 @@ class HandoverSequence:
         times[stage.value] = t
         self.status = replace(self.status, stage=stage, stage_times_s=times)
         self.m.t_stage = t
+
+    def _external_force(self, x: SequencerInputs, holding: bool) -> np.ndarray:
+        """The flange force less the tool's own load at rest (taken before the motion, as a
+        force sensor is zeroed) and, while the gripper holds the object, its weight."""
+        force = np.asarray(x.wrench, float)[:3]
+        if self.m.wrench_tare is not None:
+            force = force - self.m.wrench_tare
+        if holding:
+            force = force - np.array([0.0, 0.0, -GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))])
+        return force
+
+    def _holding_object(self, stage: Stage, t: float) -> bool:
+        """Whether the gripper has closed on the object (its weight then hangs on the flange)."""
+        if stage == Stage.WAITING_FOR_GRIP:
+            return True
+        return stage == Stage.DELIVERING and self.m.plan is not None and t - self.m.t_stage >= self.m.plan.t_close_end_s
 
     def _gripper_empty(self, x: SequencerInputs) -> bool:
         """The fingers closed to their stop: nothing is between them."""
@@ -240,6 +259,9 @@ class HandoverSequence:
         s, o, m, t = self.status.stage, self.out, self.m, x.t
         self._q_now = x.q
         o.q_rate, o.t_command = None, t  # held unless a plan is being followed below
+        if s not in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING) \
+                and np.all(np.isfinite(np.asarray(x.wrench, float)[:3])):
+            m.wrench_tare = np.asarray(x.wrench, float)[:3].copy()  # at rest, the gripper empty
         if s == Stage.LISTENING:
             if x.utterance_seq > 0:
                 o.perception_request = self._next_request()
@@ -297,10 +319,10 @@ class HandoverSequence:
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
-                and np.linalg.norm(x.wrench[:3]) > self.cfg.max_flange_force_n:
+                and np.linalg.norm(external := self._external_force(x, self._holding_object(s, t))) > self.cfg.max_flange_force_n:
             o.hold(x.q)  # stop where it is, gripper as it is
             self.status = replace(self.status, failed_stage=s,
-                                  reason=f"protective stop: {np.linalg.norm(x.wrench[:3]):.0f} N on the flange "
+                                  reason=f"protective stop: {np.linalg.norm(external):.0f} N of external force on the flange "
                                          f"(limit {self.cfg.max_flange_force_n:.0f} N)")
             self._enter(Stage.FAILED, t)
         elif s == Stage.DELIVERING:

@@ -104,6 +104,35 @@ def test_a_force_beyond_the_limit_is_a_protective_stop():
     assert "protective stop" in seq.status.reason and not seq.status.released
 
 
+class _PushedOnTheCarry(Script):
+    """The tool's own load as the flange reads it (the gripper's 11.8 N at rest, and the
+    0.6 kg object's weight once gripped), and a downward push of ``push_n`` between the
+    close and the approach."""
+
+    def __init__(self, push_n):
+        super().__init__(weight_taken_at=3.0)
+        self.push_n = push_n
+
+    def inputs(self, seq, t, q):
+        x = super().inputs(seq, t, q)
+        tau = t - seq.m.t_stage
+        holding = seq.status.stage == Stage.DELIVERING and tau >= 0.5 or seq.status.stage == Stage.WAITING_FOR_GRIP
+        load = x.wrench[2] if holding else -11.8
+        if seq.status.stage == Stage.DELIVERING and 0.52 <= tau < 0.58:
+            load -= self.push_n
+        x.wrench = np.array([0.0, 0.0, load, 0, 0, 0])
+        return x
+
+
+def test_the_protective_stop_counts_only_external_force_not_the_tools_own_load():
+    # 65 N pushed down on top of the gripper's and the object's 17.7 N reads 82.7 N: the
+    # payload is not an external force (the UR compensates it), so the arm goes on.
+    seq, _ = _run(_PushedOnTheCarry(push_n=65.0))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    seq, _ = _run(_PushedOnTheCarry(push_n=85.0))
+    assert seq.status.failed_stage == Stage.DELIVERING and "protective stop: 85 N of external force" in seq.status.reason
+
+
 def test_an_empty_gripper_stops_the_delivery():
     seq, _ = _run(Script(width=0.0005))
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
