@@ -218,6 +218,12 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
         rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
+    # The simulation's own speed: simulated seconds per wall second of the loop, less the
+    # stages' computation inside it (intent, imagination, selection, planning; the hand
+    # perception's rendering and fitting stay in, so it errs on the slow side).
+    rec.times_s["simulated"] = float(context.get_time())
+    physics_wall = rec.times_s["sim_wall"] - rec.times_s["computation"]
+    rec.times_s["real_time_factor"] = rec.times_s["simulated"] / physics_wall if physics_wall > 0 else float("nan")
     rec.checks = {"grip_creep_m": None if creep is None else creep[0], "grip_creep_deg": None if creep is None else creep[1],
                   "arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
                   "receiver_holding_after": holding, "object_height_after_m": float(p_end[2])}
@@ -263,7 +269,11 @@ def _failure_class(status, touched_receiver: bool) -> str:
     if failed_stage == Stage.DELIVERING.value and "slipped" in reason:
         return "stability"
     if "protective stop" in reason:
-        return "safe"  # the robot pressed on something (the person, in a handover)
+        if touched_receiver:
+            return "safe"  # the robot pressed on the person
+        # Pressed on something else: at the pick, its path ran into the object or the
+        # table; waiting, the receiver pushed or pulled the object too hard.
+        return "held" if failed_stage == Stage.WAITING_FOR_GRIP.value else "plan"
     if failed_stage == Stage.DELIVERING.value:
         return "safe" if touched_receiver else "plan"  # the arm ran into something
     if failed_stage == Stage.PLANNING.value:
@@ -347,6 +357,9 @@ def summarise(records: list[dict]) -> dict:
     # Per trajectory (the issue's "planning per trajectory"), over every planned episode.
     per_trajectory = [r["planning_s"][name] for r in records for name in TRAJECTORIES if name in r.get("planning_s", {})]
     out["median_planning_per_trajectory_s"] = float(np.median(per_trajectory)) if per_trajectory else float("nan")
+    factors = [r["times_s"].get("real_time_factor", float("nan")) for r in records]
+    factors = [f for f in factors if np.isfinite(f)]
+    out["median_real_time_factor"] = float(np.median(factors)) if factors else float("nan")  # every episode's
     out["planning_trajectories"] = len(per_trajectory)
     return out
 
@@ -424,5 +437,6 @@ def main_bench(argv=None) -> int:
               f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
               f"planning {s['median_planning_s']:.2f} s ({s['median_planning_per_trajectory_s']:.2f} s per trajectory over "
               f"{s['planning_trajectories']}), execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
+              f"simulation at {s['median_real_time_factor']:.2f}x real time; "
               f"failures {s['failures']}")
     return 0

@@ -77,6 +77,18 @@ def test_a_seeded_benchmark_episode_ends_with_a_complete_classified_record():
     assert set(s["per_object"]) == {"knife"} and 0.0 <= s["success_rate"] <= 1.0
 
 
+def test_a_protective_stop_is_a_safety_failure_only_where_the_robot_touched_the_person():
+    from handover.bench.handover_bench import _failure_class
+    from handover.types import HandoverStatus, Stage
+
+    def stop(stage):
+        return HandoverStatus(stage=Stage.FAILED, failed_stage=stage, reason="protective stop: 95 N of external force on the flange")
+
+    assert _failure_class(stop(Stage.DELIVERING), touched_receiver=True) == "safe"
+    assert _failure_class(stop(Stage.DELIVERING), touched_receiver=False) == "plan"  # its path ran into the object
+    assert _failure_class(stop(Stage.WAITING_FOR_GRIP), touched_receiver=False) == "held"  # the receiver pulled too hard
+
+
 def test_bench_refuses_unknown_objects_and_ablations(capsys):
     assert cli_main(["bench", "--objects", "spoon", "--trials", "1"]) == 2
     assert "spoon" in capsys.readouterr().err
@@ -113,3 +125,7 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_cup_over():
         assert sum(r["planning_s"][k] for k in TRAJECTORIES) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
     summary = summarise(records)
     assert summary["planning_trajectories"] == 2 * len(TRAJECTORIES) and summary["median_planning_per_trajectory_s"] > 0
+    # The simulation's own speed: the simulated span, per wall second less the stages' computation.
+    for r in records:
+        assert r["times_s"]["simulated"] > r["times_s"]["execution"] and r["times_s"]["real_time_factor"] > 0
+    assert summary["median_real_time_factor"] > 0
