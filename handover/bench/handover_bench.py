@@ -173,7 +173,10 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         if progress is not None and status.stage != last_stage:
             progress(status, context.get_time())
             last_stage = status.stage
-        if status.stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING):
+        # (And where the arm stopped: a protective stop on the person ends the episode
+        # before the next look, with the arm still pressed on them.)
+        if status.stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING) or (
+                status.stage == Stage.FAILED and status.failed_stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP)):
             touched_receiver |= _robot_touches_receiver(station, station_context, robot, receiver)
         # Creep in the grip: the object's pose in the gripper once lifted against its pose
         # on arrival at the hand (the carry's whole turn and travel).

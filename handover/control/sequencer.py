@@ -54,6 +54,7 @@ class SequencerConfig:
     # before the motion, and the carried object's weight once it is gripped, are not
     # external); below ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
     max_flange_force_n: float = 80.0
+    tare_smoothing: float = 0.1  # the tool's load at rest, averaged: this share of each new reading
     # The last approach into the hand is guarded: when the hand pushes back (the flange
     # force departs this far from the carried load at rest) the arm stops there and waits
     # for the grip. The approach's own motion (smooth, streamed) moves the reading by under
@@ -197,7 +198,9 @@ class HandoverSequence:
         return force
 
     def _holding_object(self, stage: Stage, t: float) -> bool:
-        """Whether the gripper has closed on the object (its weight then hangs on the flange)."""
+        """Whether the gripper has closed on the object (its weight then hangs on the flange;
+        counted from the close to the release, so the external force errs high, by up to
+        the object's weight, while it is still on the table or already in the hand)."""
         if stage == Stage.WAITING_FOR_GRIP:
             return True
         return stage == Stage.DELIVERING and self.m.plan is not None and t - self.m.t_stage >= self.m.plan.t_close_end_s
@@ -261,7 +264,10 @@ class HandoverSequence:
         o.q_rate, o.t_command = None, t  # held unless a plan is being followed below
         if s not in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING) \
                 and np.all(np.isfinite(np.asarray(x.wrench, float)[:3])):
-            m.wrench_tare = np.asarray(x.wrench, float)[:3].copy()  # at rest, the gripper empty
+            # At rest, the gripper empty: the tool's own load, smoothed over about 0.1 s of
+            # ticks (a real sensor's reading is noisy).
+            w = np.asarray(x.wrench, float)[:3]
+            m.wrench_tare = w.copy() if m.wrench_tare is None else m.wrench_tare + self.cfg.tare_smoothing * (w - m.wrench_tare)
         if s == Stage.LISTENING:
             if x.utterance_seq > 0:
                 o.perception_request = self._next_request()
