@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -321,6 +322,7 @@ def min_box_distance(X_OG, centres_G, halves, V):
 
 _threads = min(2, os.cpu_count() or 1)
 _pool: tuple[int, ThreadPoolExecutor] | None = None  # (its size, the pool)
+_pool_lock = threading.Lock()  # two grasp searches at once (two stages, or a user's threads) make one pool
 
 
 def set_num_threads(n: int) -> None:
@@ -340,10 +342,12 @@ def judge_grasps_threaded(X_OG, group_start, *args):
     G, K = len(group_start) - 1, len(X_OG)
     if _threads == 1 or G < 2 or K < 512:
         return judge_grasps(X_OG, group_start, *args)
-    if _pool is None or _pool[0] != _threads:
-        _pool = (_threads, ThreadPoolExecutor(_threads, thread_name_prefix="grasp-judge"))
+    with _pool_lock:
+        if _pool is None or _pool[0] != _threads:
+            _pool = (_threads, ThreadPoolExecutor(_threads, thread_name_prefix="grasp-judge"))
+        pool = _pool[1]
     cuts = np.unique(np.concatenate([[0], np.searchsorted(group_start, np.arange(1, _threads) * K / _threads), [G]]))
-    futures = [_pool[1].submit(judge_grasps, X_OG[group_start[a]:group_start[b]], group_start[a:b + 1] - group_start[a], *args)
+    futures = [pool.submit(judge_grasps, X_OG[group_start[a]:group_start[b]], group_start[a:b + 1] - group_start[a], *args)
                for a, b in zip(cuts[:-1], cuts[1:])]
     parts = [f.result() for f in futures]
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(len(parts[0])))

@@ -156,6 +156,14 @@ class SimulatedReceiverController(LeafSystem):
             _, x[self._frozen] = settle_on_contact(targets, q_now, digits, x[self._frozen])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
+    def touched_at_s(self, context) -> float | None:
+        """When the grip started (the object touched, or reached for); None until then."""
+        return _time(context.get_discrete_state_vector().CopyToVector(), TOUCHED_AT)
+
+    def meeting_move_W(self, context) -> np.ndarray:
+        """How far the arm moves the hand to meet the object (world, m; zero until the grip starts)."""
+        return context.get_discrete_state_vector().CopyToVector()[self._meet].copy()
+
     def _object_still(self, context) -> bool:
         if self._proximity is None:
             return True

@@ -105,7 +105,7 @@ def test_an_object_held_still_a_little_way_off_is_reached_for_after_a_moment():
     from pydrake.systems.framework import DiagramBuilder
 
     from handover.control.receiver import MEET_PRESS_M, ReceiverGrip
-    from handover.systems.sim_receiver import FROZEN, TOUCHED_AT, SimulatedReceiverController
+    from handover.systems.sim_receiver import SimulatedReceiverController
 
     n = len(receiver_hand.receiver_joints())
     q = np.zeros(n)
@@ -127,9 +127,8 @@ def test_an_object_held_still_a_little_way_off_is_reached_for_after_a_moment():
     diagram.GetInputPort("hand_state").FixValue(context, np.zeros(2 * (n + 3)))
     state = controller.GetMyContextFromRoot(context)
     simulator.AdvanceTo(0.4)
-    assert state.get_discrete_state_vector().GetAtIndex(TOUCHED_AT) < 0  # not yet: it may still be coming
+    assert controller.touched_at_s(state) is None  # not yet: it may still be coming
     simulator.AdvanceTo(0.7)
-    x = state.get_discrete_state_vector().CopyToVector()
-    assert 0.5 <= x[TOUCHED_AT] <= 0.6
-    meet = x[FROZEN + n: FROZEN + n + 3]  # after the fingers' frozen targets, the move to meet it: across the gap and pressing on
-    assert np.allclose(meet, [0.0, 0.0, 0.05 + MEET_PRESS_M], atol=1e-9)
+    assert 0.5 <= controller.touched_at_s(state) <= 0.6
+    # The move to meet it: across the gap and pressing on.
+    assert np.allclose(controller.meeting_move_W(state), [0.0, 0.0, 0.05 + MEET_PRESS_M], atol=1e-9)
