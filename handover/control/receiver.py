@@ -169,6 +169,16 @@ def gap_to_object(hand_points_W: np.ndarray, object_points_W: np.ndarray, reach_
     return near[i] - hand_points_W[j] if d2[i, j] <= reach_m**2 else None
 
 
+def within_reach(gap_W: np.ndarray | None, reach_m: float) -> np.ndarray | None:
+    """A gap found by ``gap_to_object`` out to a wider reach, when it is within ``reach_m``;
+    else None. The closest pair does not depend on how far one looks, so one search out to
+    the widest reach answers every nearer one."""
+    if gap_W is None:
+        return None
+    gap = np.asarray(gap_W, float)
+    return gap if float((gap**2).sum()) <= reach_m**2 else None
+
+
 def meet_offset(gap_W: np.ndarray | None, palm_normal_W: np.ndarray, press_m: float = MEET_PRESS_M) -> np.ndarray:
     """How far the hand moves to meet the object: across the gap and a little on (a hand
     presses on what it takes); on a touch, with no gap to measure, along the palm's normal."""

@@ -187,10 +187,9 @@ class HandoverSequence:
         self.status = replace(self.status, stage=stage, stage_times_s=times)
         self.m.t_stage = t
 
-    def _external_force(self, x: SequencerInputs, holding: bool) -> np.ndarray:
-        """The flange force less the tool's own load at rest (taken before the motion, as a
-        force sensor is zeroed) and, while the gripper holds the object, its weight."""
-        force = np.asarray(x.wrench, float)[:3]
+    def _external_force(self, force: np.ndarray, holding: bool) -> np.ndarray:
+        """The flange force (3) less the tool's own load at rest (taken before the motion, as
+        a force sensor is zeroed) and, while the gripper holds the object, its weight."""
         if self.m.wrench_tare is not None:
             force = force - self.m.wrench_tare
         if holding:
@@ -262,12 +261,11 @@ class HandoverSequence:
         s, o, m, t = self.status.stage, self.out, self.m, x.t
         self._q_now = x.q
         o.q_rate, o.t_command = None, t  # held unless a plan is being followed below
-        if s not in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING) \
-                and np.all(np.isfinite(np.asarray(x.wrench, float)[:3])):
+        force = np.asarray(x.wrench, float)[:3]
+        if s not in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP, Stage.RELEASING, Stage.RETREATING) and np.all(np.isfinite(force)):
             # At rest, the gripper empty: the tool's own load, smoothed over about 0.1 s of
             # ticks (a real sensor's reading is noisy).
-            w = np.asarray(x.wrench, float)[:3]
-            m.wrench_tare = w.copy() if m.wrench_tare is None else m.wrench_tare + self.cfg.tare_smoothing * (w - m.wrench_tare)
+            m.wrench_tare = force.copy() if m.wrench_tare is None else m.wrench_tare + self.cfg.tare_smoothing * (force - m.wrench_tare)
         if s == Stage.LISTENING:
             if x.utterance_seq > 0:
                 o.perception_request = self._next_request()
@@ -324,8 +322,8 @@ class HandoverSequence:
                     m.approach_span = next(((a, b) for name, a, b in r.plan.delivery_spans if name == FINAL_APPROACH_SEGMENT), None)
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
-        elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(x.wrench[:3])) \
-                and np.linalg.norm(external := self._external_force(x, self._holding_object(s, t))) > self.cfg.max_flange_force_n:
+        elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(force)) \
+                and np.linalg.norm(external := self._external_force(force, self._holding_object(s, t))) > self.cfg.max_flange_force_n:
             o.hold(x.q)  # stop where it is, gripper as it is
             self.status = replace(self.status, failed_stage=s,
                                   reason=f"protective stop: {np.linalg.norm(external):.0f} N of external force on the flange "

@@ -30,6 +30,7 @@ from handover.control.receiver import (
     meet_offset,
     settle_on_contact,
     still_nearby_since,
+    within_reach,
 )
 
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
@@ -102,6 +103,7 @@ class SimulatedReceiverController(LeafSystem):
                                                                 np.full(3, np.nan), [-1.0, -1.0]]))
         self._reach_out_after_s = reach_out_after_s
         self._open_reach_m = open_reach_m
+        self._look_m = max(reach_m, open_reach_m)  # the widest reach the grip's rules look out to
         self._palm_P = None if palm_points_P is None else np.asarray(palm_points_P, float)
         self._palm_meet_reach_m = palm_meet_reach_m
         self._fingers = np.arange(n) if finger_position_indices is None else np.asarray(finger_position_indices, int)
@@ -125,15 +127,20 @@ class SimulatedReceiverController(LeafSystem):
             touching = True
             digits.add(self._digit_of.get(hand_id, ""))
             palm |= hand_id in self._palm
-        if x[OPENED_AT] < 0 and x[TOUCHED_AT] < 0 and (touching or self._gap_to_object(context, False, self._open_reach_m) is not None):
+        waiting = x[TOUCHED_AT] < 0
+        still = waiting and self._object_still(context)
+        # The object against the hand, searched once a tick out to the widest reach the
+        # rules below use; the nearer reaches follow from it (``within_reach``).
+        opening = x[OPENED_AT] < 0 and waiting and not touching
+        near = self._gap_to_object(context, False, self._look_m) if still or opening else None
+        if x[OPENED_AT] < 0 and waiting and (touching or within_reach(near, self._open_reach_m) is not None):
             x[OPENED_AT] = t  # the object comes into the hand: make way for it
         # A person closes on what has arrived in the hand, not on an object still sliding in
         # past the fingers: the object held still, touching or within reach; held still a
         # little way off (the robot stopped short of the fingers), they reach for it once it
         # has stayed there ``reach_out_after_s``.
-        still = x[TOUCHED_AT] < 0 and self._object_still(context)
-        gap = self._gap_to_object(context, require_still=False) if still else None  # still: checked here
-        far_gap = self._gap_to_object(context, False, self._open_reach_m) if still and gap is None and not touching else None
+        gap = within_reach(near, self._reach_m) if still else None
+        far_gap = within_reach(near, self._open_reach_m) if still and gap is None and not touching else None
         since = still_nearby_since(far_gap is not None, _time(x, self._still_since), t)
         x[self._still_since] = -1.0 if since is None else since
         if since is not None and t - since >= self._reach_out_after_s:
@@ -158,11 +165,11 @@ class SimulatedReceiverController(LeafSystem):
 
     def touched_at_s(self, context) -> float | None:
         """When the grip started (the object touched, or reached for); None until then."""
-        return _time(context.get_discrete_state_vector().CopyToVector(), TOUCHED_AT)
+        return _time(context.get_discrete_state_vector().value(), TOUCHED_AT)
 
     def meeting_move_W(self, context) -> np.ndarray:
         """How far the arm moves the hand to meet the object (world, m; zero until the grip starts)."""
-        return context.get_discrete_state_vector().CopyToVector()[self._meet].copy()
+        return context.get_discrete_state_vector().value()[self._meet].copy()
 
     def _object_still(self, context) -> bool:
         if self._proximity is None:

@@ -91,3 +91,21 @@ def test_an_object_held_still_nearby_is_timed_from_when_it_stopped_there():
     assert still_nearby_since(True, None, 2.0) == 2.0  # it stopped a little way off
     assert still_nearby_since(True, 2.0, 2.4) == 2.0  # and stays there
     assert still_nearby_since(False, 2.0, 2.5) is None  # moved on, or away: the wait starts again
+
+
+def test_one_search_at_the_widest_reach_answers_every_nearer_one():
+    # The simulated receiver looks for the object once a tick, out to its widest reach,
+    # and derives the nearer ones: that must be what a search at each reach finds.
+    from handover.control.receiver import within_reach
+
+    rng = np.random.default_rng(3)
+    hand = rng.uniform(-0.05, 0.05, (60, 3))
+    for trial in range(40):
+        obj = rng.uniform(-0.2, 0.2, (80, 3)) + rng.uniform(-0.1, 0.1, 3)
+        wide = gap_to_object(hand, obj, 0.10)
+        for reach in (0.015, 0.04, 0.10):
+            direct = gap_to_object(hand, obj, reach)
+            derived = within_reach(wide, reach)
+            assert (direct is None) == (derived is None), (trial, reach)
+            if direct is not None:
+                assert np.array_equal(direct, derived)
