@@ -205,8 +205,13 @@ def plan_handover_motion(
                                  via_candidates=lambda: (None, *_waypoints(arm_free, [X_pre], ik["pre-grasp"]))))
     timings["to_pregrasp"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp, lim,
-                             tcp_speed_m_s=config.pick_approach_speed_m_s, check=False, min_distance_m=None)
+    # Into the object: the open fingers straddle it, so the approach keeps no margin; but
+    # the gripper must not strike it. The grasp was judged on the object's point cloud;
+    # here its collision model has the last word, and a pick that would run the gripper
+    # into it is refused before the arm moves (at speed, that is a protective stop).
+    approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp,
+                             dataclasses.replace(lim, check_clearance_m=0.0),
+                             tcp_speed_m_s=config.pick_approach_speed_m_s, min_distance_m=None)
     timings["approach_object"] = time.perf_counter() - t0
     segments.append(approach)
     q_grasp = approach.trajectory.value(approach.trajectory.end_time()).ravel()

@@ -94,8 +94,11 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=Non
         raise PlanningError(name, "joint limits exceeded")
     clear, fold, worst = path_clearances(arm, qs, tilt)
     if clear < limits.check_clearance_m:
-        raise PlanningError(name, f"the dense check found the robot {clear * 1000:.1f} mm from the world "
-                                  f"(needs {limits.check_clearance_m * 1000:.0f} mm)")
+        q_worst = min(qs.T, key=arm.min_distance_m)
+        a, b, _ = arm.closest_pairs(q_worst, 1)[0]
+        where = f"{clear * 1000:.1f} mm from" if clear >= 0.0 else f"{-clear * 1000:.1f} mm into"
+        raise PlanningError(name, f"the dense check found the robot {where} the world ({a} and {b}; "
+                                  f"needs {limits.check_clearance_m * 1000:.0f} mm)")
     if fold < limits.check_clearance_m:
         raise PlanningError(name, f"wrist 1 folds onto the gripper ({fold * 1000:.1f} mm apart)")
     if tilt is not None and worst > tilt.max_cos + 0.02:  # the sparse constraints hold to the solver's tolerance

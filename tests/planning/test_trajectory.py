@@ -82,6 +82,22 @@ def test_a_goal_inside_an_obstacle_is_refused_with_the_reason(world):
     assert "into the table" in str(e.value)
 
 
+def test_a_straight_approach_that_would_run_the_gripper_into_the_world_is_refused_with_what_it_hits(world):
+    import dataclasses
+
+    arm, _, X, q_goal = world
+    X_into = X.copy()
+    X_into[2, 3] = 0.0  # the tool centre point at the table top: the fingertips go into it
+    limits = dataclasses.replace(MotionLimits(), check_clearance_m=0.0)  # as the pick's approach checks
+    with pytest.raises(PlanningError) as e:
+        plan_straight(arm, "approach the object", q_goal, X_into, limits, min_distance_m=None)
+    assert e.value.segment == "approach the object"
+    assert "mm into the world" in e.value.reason and "table" in e.value.reason
+    X_above = X.copy()
+    X_above[2, 3] = 0.08
+    plan_straight(arm, "approach the object", q_goal, X_above, limits, min_distance_m=None)  # clear: planned
+
+
 def test_wrist_1_folding_onto_the_gripper_is_measured():
     """Wrist 1 is two joints from the gripper and can fold onto it (a planned carry did,
     at 440 N in the simulation): the dense check measures that pair on its own."""
