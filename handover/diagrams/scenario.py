@@ -17,8 +17,13 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from handover.types import FingerMounting
 
-# A ready pose: elbow up, tool pointing down over the table in front of the robot.
-HOME_JOINT_POSITIONS_RAD = [0.0, -1.9, 1.9, -1.57079632679, -1.57079632679, 0.0]
+# A ready pose: elbow up, the tool pointing down 0.45 m over the table beside the robot,
+# on the object's side (TCP at about x 0.15, y -0.30 m): more than the near-hand radius
+# (0.3 m) from every hand centre the receiver samples (x 0.50-0.75 m), so the arm leaves
+# it at full speed. Ready over the person's side of the table (the pose before, TCP at
+# x 0.36, y 0.13 m), it started inside that radius for 40 % of hands, and the 0.25 m/s
+# limit there doubled the move to the pick (1.1 s to 2.2 s).
+HOME_JOINT_POSITIONS_RAD = [-1.5159, -1.9588, 1.6123, -1.2242, -1.57079632679, 0.0]
 # Intel RealSense D435i colour stream at 640x480: fx = fy ~ 615 px (typical factory
 # intrinsics), i.e. ~55 x 43 deg; the station aligns depth to colour as
 # rs.align(rs.stream.color) does, so both images share these intrinsics.

@@ -80,3 +80,24 @@ def test_the_gripper_closes_at_its_gripping_speed(scenario):
     assert max(abs(r) for r in rates) <= 1.05 * speed
     stroke_s = (geometry.max_width_m - geometry.min_width_m) / speed
     assert widths[int(stroke_s / 0.01) + 5] == pytest.approx(geometry.min_width_m, abs=1e-3)
+
+
+def test_the_ready_pose_is_outside_the_slow_zone_of_every_hand_the_receiver_can_hold_out():
+    # The arm starts and ends each handover at its ready pose; with the tool there more
+    # than the near-hand radius from any receiving hand centre the sampler can produce
+    # (its box of centres), the move to the pick starts at full speed.
+    import numpy as np
+
+    from handover.diagrams.scenario import HOME_JOINT_POSITIONS_RAD
+    from handover.hand.receiving import HAND_REGION_X_M, HAND_REGION_Y_M, HAND_REGION_Z_M
+    from handover.planning.arm_model import ArmModel
+    from handover.planning.trajectory import MotionLimits
+
+    arm = ArmModel()
+    q_home = np.asarray(HOME_JOINT_POSITIONS_RAD)
+    p = arm.tcp_pose(q_home)[:3, 3]
+    box = np.array([HAND_REGION_X_M, HAND_REGION_Y_M, HAND_REGION_Z_M])
+    nearest = np.clip(p, box[:, 0], box[:, 1])
+    assert np.linalg.norm(p - nearest) > MotionLimits().near_hand_radius_m
+    assert arm.tcp_pose(q_home)[2, 2] < -0.99  # the tool points down at the table
+    assert arm.min_distance_m(q_home) > 0.05
