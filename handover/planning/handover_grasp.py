@@ -220,6 +220,7 @@ class ReachCheck:
     obstacle_spheres_W: np.ndarray  # (N, 4)
     pick_ik: dict = field(default_factory=dict)
     pre_ik: dict = field(default_factory=dict)
+    approach_clear: dict = field(default_factory=dict)  # the pick's approach: approach_clearance_m
 
     def pre_grasp_ik(self, X_pick: np.ndarray, q_pick: np.ndarray):
         """The pre-grasp (``PREGRASP_DISTANCE_M`` back along the approach) on the pick's
@@ -237,6 +238,35 @@ class ReachCheck:
 
 PREGRASP_DISTANCE_M = 0.08  # the pick's straight approach starts this far back from the grasp
 PREGRASP_CLEARANCE_M = MotionLimits.min_clearance_m  # as the planner solves the pre-grasp
+# Poses along the pick's approach (back from the grasp) checked against the object's own
+# collision model; the planner checks the whole line densely, this rules out before it
+# the grasps that would fail there.
+APPROACH_CHECK_BACK_OFFS_M = (0.0, 0.01, 0.02, 0.04, 0.06)
+
+
+@lru_cache(maxsize=8)
+def _robot_with_object(mounting: FingerMounting, sdf_path: str, X_WO_key: bytes) -> ArmModel:
+    """The UR5e on its table with the object where it lies, as the planner models the pick
+    (built once per object and pose)."""
+    return ArmModel(mounting, obstacles=((sdf_path, np.frombuffer(X_WO_key).reshape(4, 4)),))
+
+
+def approach_clearance_m(arm: ArmModel, X_pick: np.ndarray, q_pick: np.ndarray) -> float:
+    """The least clearance (m; negative: depth) between the robot and the world (the object
+    among it) at the grasp and back along its approach (``APPROACH_CHECK_BACK_OFFS_M``), on
+    the pick's arm branch: what the grasp evaluator judged on the point cloud, measured
+    on the collision model."""
+    branch = arm.branch(q_pick)
+    q_prev, least = np.asarray(q_pick, float), np.inf
+    for back in APPROACH_CHECK_BACK_OFFS_M:
+        X = np.array(X_pick, float)
+        X[:3, 3] -= X[:3, 2] * back
+        r = arm.solve_ik_nearest(X, q_prev, min_distance_m=None, branches=None if branch is None else (branch,))
+        if not r.success:
+            return -np.inf
+        least = min(least, arm.min_distance_m(r.q))
+        q_prev = r.q
+    return float(least)
 
 
 DEFAULT_IK_SEED = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])  # the arm over the table, elbow up
@@ -320,6 +350,8 @@ def select_handover_grasp(
         # The matching places the object the same way whichever grasp holds it: its pose at
         # the handover, and so its lowest point, are the imagined hand's, not the grasp's
         # (the lowest point of a mesh under a rigid motion is one of its hull's vertices).
+        with_object = _robot_with_object(FingerMounting(mounting), str(object_model.sdf_path),
+                                         np.ascontiguousarray(X_WO_table, float).tobytes())
         H = matching_transform(imagined.frame_O, real_hand)
         lowest = float((_hull_vertices_O(object_model) @ H[:3, :3].T + H[:3, 3])[:, 2].min())
 
@@ -351,6 +383,10 @@ def select_handover_grasp(
                 return False, "pick from the table unreachable", {}
             if not reach.pre_grasp_ik(X_pick, pick.q).success:
                 return False, "pre-grasp unreachable (backed off along the approach)", {}
+            if key not in reach.approach_clear:
+                reach.approach_clear[key] = approach_clearance_m(with_object, X_pick, pick.q)
+            if reach.approach_clear[key] < 0.0:
+                return False, "the gripper would run into the object on the approach (its collision model)", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
 
     t1 = time.perf_counter()

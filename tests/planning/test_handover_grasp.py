@@ -45,3 +45,47 @@ def test_candidates_for_an_object_on_the_table_all_clear_the_table():
     assert on_table and clear(on_table).all()
     # Grasps low on the handle are raised until the fingertips clear the table, not lost.
     assert len(on_table) > clear(free).sum()
+
+
+def test_a_grasp_whose_approach_runs_the_gripper_into_the_object_is_found_on_its_collision_model():
+    # The point cloud the grasps are judged on can miss a thin wall between its points;
+    # the selection measures the approach on the object's collision model, as the planner does.
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import object_pose_on_table
+    from handover.planning.handover_grasp import (
+        DEFAULT_IK_SEED,
+        _pickable_candidates,
+        _pose_key,
+        _robot_with_object,
+        approach_clearance_m,
+    )
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = "cup"
+    obj = load_object("cup")
+    mounting = FingerMounting.INWARD
+    X_WO = object_pose_on_table(scenario).GetAsMatrix4()
+    key = _pose_key(X_WO)
+    candidates, _ = handover_grasp_candidates(obj, mounting, table_pose_key=key)
+    pickable, _ = _pickable_candidates(obj, mounting, key)
+    arm = _robot_with_object(mounting, str(obj.sdf_path), np.ascontiguousarray(X_WO, float).tobytes())
+    checked = 0
+    for g, ok in zip(candidates, pickable):
+        if not ok:
+            continue
+        X_pick = X_WO @ g.X_OG
+        pick = arm.solve_ik_nearest(X_pick, arm.seed_towards(DEFAULT_IK_SEED, X_pick[:3, 3]), min_distance_m=None)
+        if not pick.success:
+            continue
+        clear = approach_clearance_m(arm, X_pick, pick.q)
+        # The same grasp pushed 3 cm further in along its approach drives the gripper into the cup.
+        X_deep = X_pick.copy()
+        X_deep[:3, 3] += X_deep[:3, 2] * 0.03
+        deep = arm.solve_ik_nearest(X_deep, pick.q, min_distance_m=None)
+        if clear < 0.0 or not deep.success:
+            continue
+        assert approach_clearance_m(arm, X_deep, deep.q) < 0.0
+        checked += 1
+        if checked == 3:
+            break
+    assert checked == 3
