@@ -214,7 +214,9 @@ def capsule_spheres(a: np.ndarray, b: np.ndarray, radius_m: float, sagitta_m: fl
 class ReachCheck:
     """The arm model of the reach checks and the receiving hand's and forearm's spheres.
     ``pick_ik``: the table picks already judged with them (they depend on neither the
-    imagined hand nor the handover pose, so every imagined hand tried reuses them)."""
+    imagined hand nor the handover pose, so every imagined hand tried reuses them); with
+    ``pre_ik`` and ``approach_clear`` they are keyed by the pick's pose, so one ReachCheck
+    serves one object (``select_over_imagined_hands`` makes one per selection)."""
 
     arm: ArmModel
     obstacle_spheres_W: np.ndarray  # (N, 4)
@@ -251,11 +253,11 @@ def _robot_with_object(mounting: FingerMounting, sdf_path: str, X_WO_key: bytes)
     return ArmModel(mounting, obstacles=((sdf_path, np.frombuffer(X_WO_key).reshape(4, 4)),))
 
 
-def approach_clearance_m(arm: ArmModel, X_pick: np.ndarray, q_pick: np.ndarray) -> float:
+def approach_clearance_m(arm: ArmModel, X_pick: np.ndarray, q_pick: np.ndarray) -> float | None:
     """The least clearance (m; negative: depth) between the robot and the world (the object
     among it) at the grasp and back along its approach (``APPROACH_CHECK_BACK_OFFS_M``), on
     the pick's arm branch: what the grasp evaluator judged on the point cloud, measured
-    on the collision model."""
+    on the collision model. None where the arm cannot follow the line on that branch."""
     branch = arm.branch(q_pick)
     q_prev, least = np.asarray(q_pick, float), np.inf
     for back in APPROACH_CHECK_BACK_OFFS_M:
@@ -263,7 +265,7 @@ def approach_clearance_m(arm: ArmModel, X_pick: np.ndarray, q_pick: np.ndarray) 
         X[:3, 3] -= X[:3, 2] * back
         r = arm.solve_ik_nearest(X, q_prev, min_distance_m=None, branches=None if branch is None else (branch,))
         if not r.success:
-            return -np.inf
+            return None
         least = min(least, arm.min_distance_m(r.q))
         q_prev = r.q
     return float(least)
@@ -385,7 +387,10 @@ def select_handover_grasp(
                 return False, "pre-grasp unreachable (backed off along the approach)", {}
             if key not in reach.approach_clear:
                 reach.approach_clear[key] = approach_clearance_m(with_object, X_pick, pick.q)
-            if reach.approach_clear[key] < 0.0:
+            clearance = reach.approach_clear[key]
+            if clearance is None:
+                return False, "the approach to the pick unreachable on the pick's arm branch", {}
+            if clearance < 0.0:
                 return False, "the gripper would run into the object on the approach (its collision model)", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
 

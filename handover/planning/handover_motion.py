@@ -212,6 +212,7 @@ def plan_handover_motion(
     approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp,
                              dataclasses.replace(lim, check_clearance_m=0.0),
                              tcp_speed_m_s=config.pick_approach_speed_m_s, min_distance_m=None)
+    approach.min_clearance_m = float("inf")  # the fingers straddle the object: no margin to report
     timings["approach_object"] = time.perf_counter() - t0
     segments.append(approach)
     q_grasp = approach.trajectory.value(approach.trajectory.end_time()).ravel()

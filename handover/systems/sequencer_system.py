@@ -54,6 +54,10 @@ class SequencerSystem(LeafSystem):
         self._gripper = v("gripper.state_measured", 2)
         self._seq = self.DeclareAbstractState(AbstractValue.Make(self._make()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._tick)
+        # The arm holds where it is until a plan moves it: on hardware it may stand anywhere,
+        # and commanding the scenario's start pose there would be an unplanned move. (Drake
+        # runs this before the drivers' own initialisation, which sends the first command.)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._hold_where_the_arm_is)
         ticket = {self.abstract_state_ticket(self._seq)}
         out = lambda f: (lambda context, output: output.SetFromVector(f(self._get(context))))
         for name in ("perception", "imagination", "selection", "planning"):
@@ -81,6 +85,11 @@ class SequencerSystem(LeafSystem):
         seq = self._get(context)
         u: Utterance = self._utterance.Eval(context)
         output.set_value(u if seq.out.intent_request and seq.out.intent_request == u.seq else Utterance())
+
+    def _hold_where_the_arm_is(self, context, state):
+        q = np.asarray(self._arm.Eval(context)[:6], float)
+        if np.all(np.isfinite(q)):
+            state.get_mutable_abstract_state(self._seq).get_mutable_value().out.hold(q)
 
     def _tick(self, context, state):
         seq: HandoverSequence = state.get_mutable_abstract_state(self._seq).get_mutable_value()

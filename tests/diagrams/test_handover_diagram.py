@@ -61,6 +61,18 @@ def test_the_same_call_builds_against_the_hardware_ports():
     try:
         assert "hardware" in diagram.get_name()
         assert diagram.HasInputPort("utterance") and diagram.HasOutputPort("status")
+        # Started where the robot stands (the fake's joints, not the scenario's start pose),
+        # the arm is commanded to stay there: no unplanned move to the scenario's pose.
+        from pydrake.systems.analysis import Simulator
+
+        from handover.systems.hardware.fakes import Q0
+
+        assert np.max(np.abs(np.asarray(scenario.initial_joint_positions_rad) - Q0)) > 0.5
+        simulator = Simulator(diagram)
+        simulator.Initialize()
+        sequencer = diagram.GetSubsystemByName("sequencer")
+        command = sequencer.GetOutputPort("ur5e.position").Eval(sequencer.GetMyContextFromRoot(simulator.get_context()))
+        np.testing.assert_allclose(command, Q0, atol=1e-9)
     finally:
         stop_hardware_station(diagram.GetSubsystemByName("station"))
 

@@ -9,8 +9,8 @@ from handover.grasping.selection import SelectionConfig, gripper_hand_clearance,
 from handover.hand import sample_receiving_hand
 from handover.imagery.prior import prior_imagined_hand
 from handover.objects import load_object
-from handover.planning.handover_grasp import select_handover_grasp
-from handover.types import GraspCandidate
+from handover.planning.handover_grasp import _robot_with_object, approach_clearance_m, select_handover_grasp
+from handover.types import FingerMounting, GraspCandidate
 
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
@@ -63,6 +63,33 @@ def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id
         assert not np.any(obj.is_usage_point(sel.grasp.contact_points_O_m, max_distance_m=0.003))
         assert sel.q_handover_rad is not None and sel.q_pick_rad is not None
         assert result.num_candidates >= 1
+        # Its approach clears the object's collision model (the point cloud can miss a wall).
+        arm = _robot_with_object(FingerMounting.INWARD, str(obj.sdf_path), np.ascontiguousarray(X_WO_TABLE, float).tobytes())
+        clearance = approach_clearance_m(arm, X_WO_TABLE @ sel.grasp.X_OG, sel.q_pick_rad)
+        assert clearance is not None and clearance >= 0.0
+
+
+def test_grasps_whose_approach_would_run_into_the_object_are_passed_over_with_the_reason(monkeypatch):
+    from handover.planning import handover_grasp
+
+    obj = load_object("hammer")
+    imagined = prior_imagined_hand(obj, "right")
+    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
+    first = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
+    assert first.feasible
+    struck = first.grasp.X_OG.tobytes()
+    real_check = handover_grasp.approach_clearance_m
+
+    def strikes_the_first_choice(arm, X_pick, q_pick):
+        X_OG = np.linalg.inv(X_WO_TABLE) @ X_pick
+        return -0.002 if np.allclose(X_OG, np.frombuffer(struck).reshape(4, 4), atol=1e-9) else real_check(arm, X_pick, q_pick)
+
+    monkeypatch.setattr(handover_grasp, "approach_clearance_m", strikes_the_first_choice)
+    second = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
+    assert second.feasible and not np.allclose(second.grasp.X_OG, first.grasp.X_OG)
+    monkeypatch.setattr(handover_grasp, "approach_clearance_m", lambda arm, X_pick, q_pick: -0.002)
+    none = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
+    assert not none.feasible and "run into the object" in none.reason
 
 
 def test_a_knife_lying_flat_is_not_held_by_its_blade_s_edges():

@@ -82,9 +82,10 @@ def test_a_grasp_whose_approach_runs_the_gripper_into_the_object_is_found_on_its
         X_deep = X_pick.copy()
         X_deep[:3, 3] += X_deep[:3, 2] * 0.03
         deep = arm.solve_ik_nearest(X_deep, pick.q, min_distance_m=None)
-        if clear < 0.0 or not deep.success:
+        if clear is None or clear < 0.0 or not deep.success:
             continue
-        assert approach_clearance_m(arm, X_deep, deep.q) < 0.0
+        deep_clearance = approach_clearance_m(arm, X_deep, deep.q)
+        assert deep_clearance is not None and deep_clearance < 0.0
         checked += 1
         if checked == 3:
             break
