@@ -361,12 +361,17 @@ def summarise(records: list[dict]) -> dict:
     per_trajectory = [r["planning_s"][name] for r in records for name in TRAJECTORIES if name in r.get("planning_s", {})]
     out["median_planning_per_trajectory_s"] = float(np.median(per_trajectory)) if per_trajectory else float("nan")
     out["planning_trajectories"] = len(per_trajectory)
-    # Over the episodes whose arm moved: one that ends at the grasp selection simulates a
-    # fraction of a second, against the fixed cost of rendering and fitting the hand.
-    factors = [r["times_s"].get("real_time_factor", float("nan")) for r in records if Stage.DELIVERING.value in r.get("stages", {})]
-    factors = [f for f in factors if np.isfinite(f)]
+    factors = real_time_factors(records)
     out["median_real_time_factor"] = float(np.median(factors)) if factors else float("nan")
     return out
+
+
+def real_time_factors(records: list[dict]) -> list[float]:
+    """Each record's ``real_time_factor``, over the episodes whose arm moved: one that ends
+    at the grasp selection simulates a fraction of a second, against the fixed cost of
+    rendering and fitting the hand. Records without the figure (older JSON) give none."""
+    factors = [r["times_s"].get("real_time_factor", float("nan")) for r in records if Stage.DELIVERING.value in r.get("stages", {})]
+    return [float(f) for f in factors if np.isfinite(f)]
 
 
 def main_bench(argv=None) -> int:

@@ -130,7 +130,6 @@ class _Memory:
     t_settled: float | None = None
     wrench_samples: list = field(default_factory=list)
     wrench_base: np.ndarray | None = None
-    q_hold: np.ndarray | None = None
     plan: object = None
     failed_after_pick: bool = False
     approach_span: tuple | None = None  # (start, end) of the final approach in the delivery
@@ -165,7 +164,7 @@ class HandoverSequence:
         self._force_of = grip_force_of
         self.status = HandoverStatus(stage_times_s={Stage.LISTENING.value: 0.0})
         self.out = SequencerOutputs(q_command=np.asarray(q_start, float).copy(), gripper_width_m=open_width_m)
-        self.m = _Memory(q_hold=np.asarray(q_start, float).copy())
+        self.m = _Memory()
 
     def __deepcopy__(self, memo) -> "HandoverSequence":
         """Drake copies abstract state at every update; the plan (immutable once made) and

@@ -352,8 +352,6 @@ def select_handover_grasp(
         # The matching places the object the same way whichever grasp holds it: its pose at
         # the handover, and so its lowest point, are the imagined hand's, not the grasp's
         # (the lowest point of a mesh under a rigid motion is one of its hull's vertices).
-        with_object = _robot_with_object(FingerMounting(mounting), str(object_model.sdf_path),
-                                         np.ascontiguousarray(X_WO_table, float).tobytes())
         H = matching_transform(imagined.frame_O, real_hand)
         lowest = float((_hull_vertices_O(object_model) @ H[:3, :3].T + H[:3, 3])[:, 2].min())
 
@@ -386,6 +384,9 @@ def select_handover_grasp(
             if not reach.pre_grasp_ik(X_pick, pick.q).success:
                 return False, "pre-grasp unreachable (backed off along the approach)", {}
             if key not in reach.approach_clear:
+                # Built when a grasp first gets this far (once per object pose: about 0.1 s).
+                with_object = _robot_with_object(FingerMounting(mounting), str(object_model.sdf_path),
+                                                 np.ascontiguousarray(X_WO_table, float).tobytes())
                 reach.approach_clear[key] = approach_clearance_m(with_object, X_pick, pick.q)
             clearance = reach.approach_clear[key]
             if clearance is None:
