@@ -29,6 +29,7 @@ from handover.planning.trajectory import (
     limit_speed_near,
     plan_straight,
     plan_transit,
+    rest_to_rest_profile,
     reversed_segment,
 )
 from handover.types import FINAL_APPROACH_SEGMENT
@@ -68,6 +69,7 @@ class HandoverMotionPlan:
     planning_s: dict  # seconds: the shared set-up ("models", "ik"), each trajectory (TRAJECTORIES), "total"
     min_clearance_m: float
     max_tcp_speed_near_hand_m_s: float
+    fingers_swapped: bool = False  # the grasp taken with the fingers swapped (see FINGERS_SWAPPED)
 
     @property
     def delivery_s(self) -> float:
@@ -76,6 +78,37 @@ class HandoverMotionPlan:
     @property
     def retreat_s(self) -> float:
         return float(self.retreat.end_time())
+
+
+# The 2FG7 is symmetric about its approach axis (body and fingers mirror through it): the
+# same grasp with the fingers swapped is the gripper frame turned by pi about z_G, which
+# is wrist 3 turned by pi with the other joints, the gripper and the object where they were.
+FINGERS_SWAPPED = np.diag([-1.0, -1.0, 1.0, 1.0])
+WRIST_3 = 5
+# The move home comes after the handover (the person has the object): it counts for less.
+RETURN_HOME_WEIGHT = 0.5
+
+
+def wrist_turn_for_shorter_moves(q_start, q_home, q_pregrasp, q_handover, limits: MotionLimits, q_lower, q_upper,
+                                 margin_rad: float = 0.2) -> float:
+    """0, pi or -pi: the turn of wrist 3, at every pose from the pre-grasp to the handover,
+    that makes the move to the pre-grasp plus (at ``RETURN_HOME_WEIGHT``) the move home
+    from the handover quickest, within the joint's limits. The carry between them is the
+    same path with wrist 3 turned, so it takes as long."""
+
+    def cost(turn: float) -> float:
+        e = np.zeros(6)
+        e[WRIST_3] = turn
+        pre, hand = np.asarray(q_pregrasp, float) + e, np.asarray(q_handover, float) + e
+        for q in (pre, hand):
+            if not (q_lower[WRIST_3] + margin_rad <= q[WRIST_3] <= q_upper[WRIST_3] - margin_rad):
+                return np.inf
+        return (rest_to_rest_profile(q_start, pre, limits).end_time()
+                + RETURN_HOME_WEIGHT * rest_to_rest_profile(hand, q_home, limits).end_time())
+
+    costs = {turn: cost(turn) for turn in (0.0, np.pi, -np.pi)}
+    best = min(costs, key=costs.get)
+    return best if costs[best] < costs[0.0] - 1e-3 else 0.0
 
 
 def _backed_off(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
@@ -159,7 +192,10 @@ def plan_handover_motion(
     """Raises ``PlanningError`` (segment and reason) when any part cannot be planned.
     ``carry_tilt`` (``pick.CarryTiltLimit``): the orientations the carries with the
     object keep to (the grip holds it only in those); None: any. ``q_pick_seed``: the
-    selection's joints at the table pick; the pre-grasp is solved on its arm branch first."""
+    selection's joints at the table pick; the pre-grasp is solved on its arm branch first.
+    The grasp may be taken with the fingers swapped (``wrist_turn_for_shorter_moves``;
+    the plan's ``fingers_swapped`` and ``X_WG_handover`` say so): the same hold on the
+    object, wrist 3 half a turn round."""
     t_all = time.perf_counter()
     lim = config.limits
     common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m, **hand_obstacles(hand_vertices_W, forearm_W))
@@ -167,14 +203,13 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     # The world as the robot meets it: the object on the table; then carrying it.
     arm_free = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
-    arm_carry = ArmModel(mounting, attached_object=(object_model.sdf_path, np.linalg.inv(X_OG)), **common)
     arm_empty = ArmModel(mounting, **common)
     timings["models"] = time.perf_counter() - t0
 
+    X_OG = np.asarray(X_OG, float)
+    X_WG_handover = np.asarray(X_WG_handover, float)
     X_WG_grasp = X_WO_table @ X_OG
     X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
-    X_lift = X_WG_grasp.copy()
-    X_lift[2, 3] += config.lift_height_m
 
     t0 = time.perf_counter()
     ik = {}
@@ -197,7 +232,23 @@ def plan_handover_motion(
         if not r.success:
             raise PlanningError(name, f"no collision-free IK ({r.reason})")
         ik[name] = r.q
+    turn = wrist_turn_for_shorter_moves(q_start, q_home, ik["pre-grasp"], ik["handover"], lim, arm_free.q_lower,
+                                        arm_free.q_upper)
+    if turn:
+        X_OG, X_WG_handover = X_OG @ FINGERS_SWAPPED, X_WG_handover @ FINGERS_SWAPPED
+        if carry_tilt is not None:  # its axis is in the gripper frame, which turned
+            carry_tilt = dataclasses.replace(carry_tilt, u_G=FINGERS_SWAPPED[:3, :3] @ np.asarray(carry_tilt.u_G, float))
+        X_WG_grasp = X_WO_table @ X_OG
+        X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
+        for name in ik:
+            ik[name] = ik[name].copy()
+            ik[name][WRIST_3] += turn
     timings["ik"] = time.perf_counter() - t0
+    X_lift = X_WG_grasp.copy()
+    X_lift[2, 3] += config.lift_height_m
+    t0 = time.perf_counter()
+    arm_carry = ArmModel(mounting, attached_object=(object_model.sdf_path, np.linalg.inv(X_OG)), **common)
+    timings["models"] += time.perf_counter() - t0
 
     segments: list[Segment] = []
     t0 = time.perf_counter()
@@ -312,7 +363,7 @@ def plan_handover_motion(
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(
         delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,
-        t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=np.asarray(X_WG_handover),
+        t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=X_WG_handover,
         planning_s=timings, min_clearance_m=min(clearances) if clearances else float("nan"),
-        max_tcp_speed_near_hand_m_s=near_speed,
+        max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
     )

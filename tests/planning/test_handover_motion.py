@@ -1,4 +1,5 @@
-"""The whole handover's motion plan: the pick's approach into the object is checked."""
+"""The whole handover's motion plan: the pick's approach into the object is checked; the
+grasp is taken with whichever finger assignment moves the arm less."""
 
 import numpy as np
 import pytest
@@ -9,8 +10,8 @@ from handover.hand import sample_receiving_hand
 from handover.imagery.prior import prior_imagined_hand
 from handover.objects import load_object
 from handover.planning.handover_grasp import carry_tilt, select_handover_grasp
-from handover.planning.handover_motion import plan_handover_motion
-from handover.planning.trajectory import PlanningError
+from handover.planning.handover_motion import FINGERS_SWAPPED, plan_handover_motion, wrist_turn_for_shorter_moves
+from handover.planning.trajectory import MotionLimits, PlanningError
 
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
@@ -25,14 +26,15 @@ def handover():
     return obj, imagined, real, sel
 
 
-def _plan(obj, imagined, real, sel, X_OG):
+def _plan(obj, imagined, real, sel, X_OG, seed_turn_rad=0.0):
     q_home = np.asarray(HOME_JOINT_POSITIONS_RAD)
+    turn = np.array([0, 0, 0, 0, 0, seed_turn_rad])
     return plan_handover_motion(
         mounting="inward", q_start=q_home, q_home=q_home, object_model=obj, X_WO_table=X_WO_TABLE, X_OG=X_OG,
         X_WG_handover=place_handover(imagined.frame_O, real.frame, X_OG).X_WG, hand_vertices_W=real.vertices_W_m,
         forearm_W=(real.pose.translation_m, real.elbow_W_m), hand_center_W=real.frame.center_m,
         palm_normal_W=real.frame.palm_normal, carry_tilt=carry_tilt(sel.grasp, obj),
-        q_handover_seed=sel.q_handover_rad, q_pick_seed=sel.q_pick_rad)
+        q_handover_seed=sel.q_handover_rad + turn, q_pick_seed=sel.q_pick_rad + turn)
 
 
 def test_a_pick_whose_approach_runs_the_gripper_into_the_object_is_refused_before_the_arm_moves(handover):
@@ -45,3 +47,35 @@ def test_a_pick_whose_approach_runs_the_gripper_into_the_object_is_refused_befor
     with pytest.raises(PlanningError) as e:
         _plan(obj, imagined, real, sel, X_deep)
     assert e.value.segment == "approach the object" and "mm into the world" in e.value.reason
+
+
+def _span_s(plan, name):
+    return next(b - a for n, a, b in plan.delivery_spans if n == name)
+
+
+def test_the_same_grasp_is_planned_with_the_fingers_that_reach_it_sooner(handover):
+    obj, imagined, real, sel = handover
+    given = _plan(obj, imagined, real, sel, sel.grasp.X_OG)
+    # The fingers swapped: the same grasp, as the selection would give it (wrist 3 half a
+    # turn round in its joints).
+    twin = _plan(obj, imagined, real, sel, sel.grasp.X_OG @ FINGERS_SWAPPED, seed_turn_rad=np.pi)
+    # Given either, the planner takes the same one: the same gripper pose at the
+    # handover, as quick a move to the pick.
+    assert given.fingers_swapped != twin.fingers_swapped
+    np.testing.assert_allclose(given.X_WG_handover, twin.X_WG_handover, atol=1e-9)
+    assert _span_s(given, "to pre-grasp") == pytest.approx(_span_s(twin, "to pre-grasp"), abs=0.02)
+    assert _span_s(given, "carry to the person") == pytest.approx(_span_s(twin, "carry to the person"), abs=0.05)
+
+
+def test_wrist_3_turns_by_half_a_turn_only_when_that_shortens_the_moves_within_its_limits():
+    limits, lower, upper = MotionLimits(), -2 * np.pi * np.ones(6), 2 * np.pi * np.ones(6)
+    home = np.zeros(6)
+    far = np.array([0.3, -0.2, 0.2, 0.1, 0.0, 2.9])  # the pick 2.9 rad of wrist 3 away
+    assert wrist_turn_for_shorter_moves(home, home, far, far, limits, lower, upper) == pytest.approx(-np.pi)
+    near = np.array([0.3, -0.2, 0.2, 0.1, 0.0, 0.4])
+    assert wrist_turn_for_shorter_moves(home, home, near, near, limits, lower, upper) == 0.0
+    # Past the joint's limit the turn is not taken, however much it would save: from 6.0
+    # rad, a pick at 3.5 would be 0.64 rad away turned by +pi, but at 6.64 rad.
+    start = np.array([0, 0, 0, 0, 0, 6.0])
+    below = np.array([0.3, -0.2, 0.2, 0.1, 0.0, 3.5])
+    assert wrist_turn_for_shorter_moves(start, start, below, below, limits, lower, upper) == 0.0
