@@ -155,12 +155,22 @@ class SdfGrid:
         return (d.reshape(-1) + outside.reshape(-1)).reshape(shape).to(points.dtype)
 
 
+def nearest_point_distance(query: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """For (B, N, 3) query points, the distance to the nearest of (B or 1, M, 3) points, and
+    its index (B, N). Differentiable in both, as ``cdist(...).min`` is (through the nearest
+    pair only), without that one's backward pass over every pair: the pair search runs
+    without the graph, and only the N chosen distances are recorded."""
+    with torch.no_grad():
+        idx = torch.cdist(query, points).argmin(dim=-1)
+    nearest = torch.gather(points.expand(query.shape[0], -1, -1), 1, idx[..., None].expand(-1, -1, 3))
+    return torch.linalg.vector_norm(query - nearest, dim=-1), idx
+
+
 def cloud_signed_distance(query: torch.Tensor, cloud_points: torch.Tensor, cloud_normals: torch.Tensor):
     """Signed distance of (B, N, 3) query points to an oriented cloud (M, 3): the distance to
     the nearest cloud point, negative when the query lies behind that point's normal.
     Returns (distance (B, N), index of the nearest point (B, N))."""
-    d2 = torch.cdist(query, cloud_points[None].to(query))
-    dist, idx = d2.min(dim=-1)
+    dist, idx = nearest_point_distance(query, cloud_points[None].to(query))
     nearest = cloud_points.to(query)[idx]
     normal = cloud_normals.to(query)[idx]
     side = ((query - nearest) * normal).sum(-1)

@@ -22,6 +22,7 @@ from handover.imagery.geometry import (
     bounded_angles,
     cloud_signed_distance,
     contact_surfaces,
+    nearest_point_distance,
     pose_from_parts,
     unbounded_from_angles,
 )
@@ -102,13 +103,13 @@ def refine_hands(
             pen = torch.relu(-sd_mm).pow(2).mean(-1)
             g = v[:, grasping]
             # contact points → nearest grasping vertex (mm)
-            d_cg = torch.cdist(pts[None].expand(k, -1, -1), g).min(dim=-1).values * 1000.0
+            d_cg = nearest_point_distance(pts[None].expand(k, -1, -1), g)[0] * 1000.0
             contact = (contact_w * torch.relu(d_cg - 2.0).pow(2)).sum(-1) / contact_w.sum(-1).clamp(min=1.0) / 100.0
             sd_g = sd_mm[:, grasping]
             near = (sd_g > 0) & (sd_g < cfg.settle_band_m * 1000.0)
             if usage is not None:
                 near = near & usage[nearest[:, grasping]]  # settle only onto the usage region
-                d_other = torch.cdist(v, other_pts[None].expand(k, -1, -1)).min(dim=-1).values * 1000.0
+                d_other = nearest_point_distance(v, other_pts[None])[0] * 1000.0
                 off = torch.relu(cfg.off_usage_margin_mm - d_other).pow(2).mean(-1)
             else:
                 off = torch.zeros_like(pen)
