@@ -7,7 +7,9 @@ table", and "how close is the robot to the world" at a configuration.
 
 from __future__ import annotations
 
+import functools
 import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,6 +83,24 @@ def _shapes_to_spheres_min_distance(R, t, dims, is_box, spheres):
     return best
 
 
+DRAKE_XMLNS = "http://drake.mit.edu"
+
+
+@functools.lru_cache(maxsize=64)
+def planning_sdf_text(path: str) -> str:
+    """An object's SDF as the planner needs it: its collision shapes, without their contact
+    properties and without visuals. Distance queries use neither, and SceneGraph would
+    mesh every shape marked hydroelastic when it is registered (60 ms for the hammer's
+    four shapes, for each planning model built)."""
+    ET.register_namespace("drake", DRAKE_XMLNS)
+    root = ET.parse(path).getroot()
+    for parent in root.iter():
+        for child in list(parent):
+            if child.tag == "visual" or child.tag == f"{{{DRAKE_XMLNS}}}proximity_properties":
+                parent.remove(child)
+    return ET.tostring(root, encoding="unicode")
+
+
 class ArmModel:
     """UR5e with a 2FG7 on a table whose top is the world plane z = 0."""
 
@@ -118,14 +138,14 @@ class ArmModel:
             X = RigidTransform(RotationMatrix.MakeFromOneVector(b - a, 2), (a + b) / 2)
             plant.RegisterCollisionGeometry(world, X, Capsule(r, float(np.linalg.norm(b - a))), f"capsule_obstacle_{k}", ProximityProperties())
         for k, (path, X_WM) in enumerate(obstacles):
-            instance = parser.AddModels(str(path))[0]
+            instance = parser.AddModelsFromString(planning_sdf_text(str(path)), "sdf")[0]
             plant.RenameModelInstance(instance, f"obstacle_{k}")
             body = plant.get_body(plant.GetBodyIndices(instance)[0])  # the model's (single) base body
             plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(np.asarray(X_WM)))
         held_body = None
         if attached_object is not None:
             path, X_GO = attached_object
-            instance = parser.AddModels(str(path))[0]
+            instance = parser.AddModelsFromString(planning_sdf_text(str(path)), "sdf")[0]
             plant.RenameModelInstance(instance, "attached_object")
             held_body = plant.get_body(plant.GetBodyIndices(instance)[0])
             plant.WeldFrames(plant.GetFrameByName("tcp", self.gripper), held_body.body_frame(), RigidTransform(np.asarray(X_GO)))

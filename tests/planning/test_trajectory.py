@@ -187,3 +187,25 @@ def test_a_clear_straight_joint_path_is_used_as_is_at_the_fastest_profile_the_li
     # A tilt limit the straight path breaks: the optimiser's problem, not this one's.
     tcp_z = arm.tcp_pose(HOME)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
     assert direct_transit(arm, "transit", HOME, q_goal, limits, tilt=CarryTiltLimit(u_G=tcp_z, max_cos=0.5)) is None
+
+
+def test_the_planning_model_of_an_object_keeps_its_collision_shapes_only():
+    import xml.etree.ElementTree as ET
+
+    from handover.objects import load_object
+    from handover.planning.arm_model import DRAKE_XMLNS, planning_sdf_text
+
+    obj = load_object("bowl")
+    full, planning = ET.parse(obj.sdf_path).getroot(), ET.fromstring(planning_sdf_text(str(obj.sdf_path)))
+    shapes = lambda root: [ET.tostring(c.find("geometry")) for c in root.iter("collision")]  # noqa: E731
+    assert shapes(planning) == shapes(full) and len(shapes(full)) > 1
+    assert not list(planning.iter("visual")) and not list(planning.iter(f"{{{DRAKE_XMLNS}}}proximity_properties"))
+    # The planner still meets the object: the closed fingers at its centre are inside it.
+    X_WO = np.eye(4)
+    X_WO[:3, 3] = (0.45, -0.1, 0.0)
+    arm = ArmModel("inward", obstacles=((obj.sdf_path, X_WO),))
+    X_WG = np.diag([1.0, -1.0, -1.0, 1.0])  # pointing down
+    X_WG[:3, 3] = (0.45, -0.1, 0.03)
+    q = arm.solve_ik(X_WG, np.array([-0.4, -1.2, 1.8, -2.2, -1.57, 0.0]), min_distance_m=None)
+    assert q.success
+    assert arm.min_distance_m(q.q) < 0.0
