@@ -16,6 +16,7 @@ from functools import lru_cache
 import numpy as np
 import torch
 import trimesh
+from scipy.spatial import cKDTree
 
 from handover.hand import get_hand_model
 from handover.hand import limits as hand_limits
@@ -161,7 +162,12 @@ def nearest_point_distance(query: torch.Tensor, points: torch.Tensor) -> tuple[t
     pair only), without that one's backward pass over every pair: the pair search runs
     without the graph, and only the N chosen distances are recorded."""
     with torch.no_grad():
-        idx = torch.cdist(query, points).argmin(dim=-1)
+        if points.shape[0] == 1:  # one set for every query: a k-d tree, quicker than the dense search
+            q = query.detach().cpu().numpy().reshape(-1, 3).astype(np.float64)
+            idx = cKDTree(points[0].detach().cpu().numpy().astype(np.float64)).query(q)[1]
+            idx = torch.as_tensor(idx, dtype=torch.long, device=query.device).reshape(query.shape[:2])
+        else:
+            idx = torch.cdist(query, points).argmin(dim=-1)
     nearest = torch.gather(points.expand(query.shape[0], -1, -1), 1, idx[..., None].expand(-1, -1, 3))
     return torch.linalg.vector_norm(query - nearest, dim=-1), idx
 

@@ -86,19 +86,20 @@ def test_nearest_point_distance_matches_the_dense_minimum_in_value_and_gradient(
 
     gen = torch.Generator().manual_seed(0)
     query0 = torch.rand(3, 40, 3, generator=gen)
-    points0 = torch.rand(1, 60, 3, generator=gen)
     weights = torch.rand(3, 40, generator=gen)
-    results = []
-    for fast in (True, False):
-        query, points = query0.clone().requires_grad_(True), points0.clone().requires_grad_(True)
-        if fast:
-            dist, idx = nearest_point_distance(query, points)
-        else:
-            dist, idx = torch.cdist(query, points.expand(3, -1, -1)).min(dim=-1)
-        (weights * dist).sum().backward()
-        results.append((dist.detach(), idx, query.grad, points.grad))
-    (d_fast, i_fast, gq_fast, gp_fast), (d_dense, i_dense, gq_dense, gp_dense) = results
-    assert torch.equal(i_fast, i_dense)
-    torch.testing.assert_close(d_fast, d_dense, atol=1e-5, rtol=0)  # cdist itself is good to ~5e-6 here
-    torch.testing.assert_close(gq_fast, gq_dense, atol=1e-4, rtol=0)
-    torch.testing.assert_close(gp_fast, gp_dense, atol=1e-4, rtol=0)
+    for point_sets in (1, 3):  # one set for every query (a k-d tree), or one per batch entry
+        points0 = torch.rand(point_sets, 60, 3, generator=gen)
+        results = []
+        for fast in (True, False):
+            query, points = query0.clone().requires_grad_(True), points0.clone().requires_grad_(True)
+            if fast:
+                dist, idx = nearest_point_distance(query, points)
+            else:
+                dist, idx = torch.cdist(query, points.expand(3, -1, -1)).min(dim=-1)
+            (weights * dist).sum().backward()
+            results.append((dist.detach(), idx, query.grad, points.grad))
+        (d_fast, i_fast, gq_fast, gp_fast), (d_dense, i_dense, gq_dense, gp_dense) = results
+        assert torch.equal(i_fast, i_dense)
+        torch.testing.assert_close(d_fast, d_dense, atol=1e-5, rtol=0)  # cdist itself is good to ~5e-6 here
+        torch.testing.assert_close(gq_fast, gq_dense, atol=1e-4, rtol=0)
+        torch.testing.assert_close(gp_fast, gp_dense, atol=1e-4, rtol=0)
