@@ -210,6 +210,13 @@ def capsule_spheres(a: np.ndarray, b: np.ndarray, radius_m: float, sagitta_m: fl
     return np.column_stack([a + s * (b - a), np.full(n, radius_m)])
 
 
+def backed_off(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
+    """The gripper pose ``distance_m`` back along its approach axis z_G (a pre-grasp)."""
+    X = np.array(X_WG, float)
+    X[:3, 3] -= X[:3, 2] * distance_m
+    return X
+
+
 @dataclass(frozen=True)
 class ReachCheck:
     """The arm model of the reach checks and the receiving hand's and forearm's spheres.
@@ -229,8 +236,7 @@ class ReachCheck:
         arm branch and nearest it, as the planner goes there first (memoised)."""
         key = X_pick.tobytes()
         if key not in self.pre_ik:
-            X_pre = np.array(X_pick, float)
-            X_pre[:3, 3] -= X_pre[:3, 2] * PREGRASP_DISTANCE_M
+            X_pre = backed_off(X_pick, PREGRASP_DISTANCE_M)
             branch = self.arm.branch(q_pick)
             self.pre_ik[key] = self.arm.solve_ik_nearest(X_pre, q_pick, min_distance_m=PREGRASP_CLEARANCE_M,
                                                          branches=None if branch is None else (branch,),
@@ -261,9 +267,7 @@ def approach_clearance_m(arm: ArmModel, X_pick: np.ndarray, q_pick: np.ndarray) 
     branch = arm.branch(q_pick)
     q_prev, least = np.asarray(q_pick, float), np.inf
     for back in APPROACH_CHECK_BACK_OFFS_M:
-        X = np.array(X_pick, float)
-        X[:3, 3] -= X[:3, 2] * back
-        r = arm.solve_ik_nearest(X, q_prev, min_distance_m=None, branches=None if branch is None else (branch,))
+        r = arm.solve_ik_nearest(backed_off(X_pick, back), q_prev, min_distance_m=None, branches=None if branch is None else (branch,))
         if not r.success:
             return None
         least = min(least, arm.min_distance_m(r.q))

@@ -19,7 +19,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
-from handover.planning.handover_grasp import PREGRASP_DISTANCE_M, hand_obstacles
+from handover.planning.handover_grasp import PREGRASP_DISTANCE_M, backed_off, hand_obstacles
 from handover.planning.trajectory import (
     MotionLimits,
     PlanningError,
@@ -109,12 +109,6 @@ def wrist_turn_for_shorter_moves(q_start, q_home, q_pregrasp, q_handover, limits
     costs = {turn: cost(turn) for turn in (0.0, np.pi, -np.pi)}
     best = min(costs, key=costs.get)
     return best if costs[best] < costs[0.0] - 1e-3 else 0.0
-
-
-def _backed_off(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
-    X = np.array(X_WG, float)
-    X[:3, 3] -= X[:3, 2] * distance_m  # back along the approach axis z_G
-    return X
 
 
 def _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config):
@@ -209,7 +203,7 @@ def plan_handover_motion(
     X_OG = np.asarray(X_OG, float)
     X_WG_handover = np.asarray(X_WG_handover, float)
     X_WG_grasp = X_WO_table @ X_OG
-    X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
+    X_pre = backed_off(X_WG_grasp, config.pregrasp_distance_m)
 
     t0 = time.perf_counter()
     ik = {}
@@ -235,11 +229,10 @@ def plan_handover_motion(
     turn = wrist_turn_for_shorter_moves(q_start, q_home, ik["pre-grasp"], ik["handover"], lim, arm_free.q_lower,
                                         arm_free.q_upper)
     if turn:
-        X_OG, X_WG_handover = X_OG @ FINGERS_SWAPPED, X_WG_handover @ FINGERS_SWAPPED
+        # Every gripper frame turns about its own z (the pre-grasp's back-off along it stays).
+        X_OG, X_WG_handover, X_WG_grasp, X_pre = (X @ FINGERS_SWAPPED for X in (X_OG, X_WG_handover, X_WG_grasp, X_pre))
         if carry_tilt is not None:  # its axis is in the gripper frame, which turned
             carry_tilt = dataclasses.replace(carry_tilt, u_G=FINGERS_SWAPPED[:3, :3] @ np.asarray(carry_tilt.u_G, float))
-        X_WG_grasp = X_WO_table @ X_OG
-        X_pre = _backed_off(X_WG_grasp, config.pregrasp_distance_m)
         for name in ik:
             ik[name] = ik[name].copy()
             ik[name][WRIST_3] += turn

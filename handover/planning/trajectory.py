@@ -72,17 +72,20 @@ def dense_samples(traj, dt: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     return ts, np.column_stack([traj.value(t).ravel()[:6] for t in ts])
 
 
-def path_clearances(arm: ArmModel, qs: np.ndarray, tilt=None) -> tuple[float, float, float]:
+def path_clearances(arm: ArmModel, qs: np.ndarray, tilt=None) -> tuple[float, float, float, np.ndarray | None]:
     """Along the arm configurations ``qs`` (6, N): the smallest clearance to the world, the
-    smallest between wrist 1 and the gripper, and the carried object's worst |cos| against
-    ``tilt`` (a ``pick.CarryTiltLimit``; 0 without one): the dense check's figures."""
-    clear, fold, worst = math.inf, math.inf, 0.0
+    smallest between wrist 1 and the gripper, the carried object's worst |cos| against
+    ``tilt`` (a ``pick.CarryTiltLimit``; 0 without one): the dense check's figures; and
+    the (first) configuration with that smallest clearance."""
+    clear, fold, worst, q_least = math.inf, math.inf, 0.0, None
     for q in np.asarray(qs, float).T:
         distance, folded, X_WG = arm.clearances_and_tcp(q)
-        clear, fold = min(clear, distance), min(fold, folded)
+        if distance < clear:
+            clear, q_least = distance, q
+        fold = min(fold, folded)
         if tilt is not None:
             worst = max(worst, abs(float(X_WG[2, :3] @ tilt.u_G)))
-    return clear, fold, worst
+    return clear, fold, worst, q_least
 
 
 def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=None) -> float:
@@ -92,10 +95,9 @@ def check_segment(arm: ArmModel, name: str, traj, limits: MotionLimits, tilt=Non
     lo, hi = arm.q_lower[:6], arm.q_upper[:6]
     if np.any(qs < lo[:, None] - 1e-6) or np.any(qs > hi[:, None] + 1e-6):
         raise PlanningError(name, "joint limits exceeded")
-    clear, fold, worst = path_clearances(arm, qs, tilt)
+    clear, fold, worst, q_least = path_clearances(arm, qs, tilt)
     if clear < limits.check_clearance_m:
-        q_worst = min(qs.T, key=arm.min_distance_m)
-        a, b, _ = arm.closest_pairs(q_worst, 1)[0]
+        a, b, _ = arm.closest_pairs(q_least, 1)[0]
         where = f"{clear * 1000:.1f} mm from" if clear >= 0.0 else f"{-clear * 1000:.1f} mm into"
         raise PlanningError(name, f"the dense check found the robot {where} the world ({a} and {b}; "
                                   f"needs {limits.check_clearance_m * 1000:.0f} mm)")
@@ -194,7 +196,7 @@ def direct_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_goal: np.nda
     if travel < 1e-9:
         return None
     s = np.linspace(0.0, 1.0, int(math.ceil(travel / max_step_rad)) + 1)
-    clear, fold, worst = path_clearances(arm, q_start[:, None] + np.outer(q_goal - q_start, s), tilt)
+    clear, fold, worst, _ = path_clearances(arm, q_start[:, None] + np.outer(q_goal - q_start, s), tilt)
     if min(clear, fold) < limits.min_clearance_m or (tilt is not None and worst > tilt.max_cos):
         return None
     return Segment(name, rest_to_rest_profile(q_start, q_goal, limits), 0.0, clear, notes={"attempts": 1, "path": "direct"})
