@@ -17,6 +17,15 @@ if [ ${#need_debs[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_debs[@]}" >/dev/null
 fi
 
+# The venv takes about 4 GB (torch, open3d, drake, numba). pip's cache would keep a
+# second, compressed copy of every downloaded wheel, which a CI machine short of disk
+# cannot spare, so it stays off unless the caller sets PIP_NO_CACHE_DIR itself.
+export PIP_NO_CACHE_DIR="${PIP_NO_CACHE_DIR:-1}"
+free_kb=$(df -Pk . | awk 'NR==2 {print $4}')
+if [ -n "$free_kb" ] && [ "$free_kb" -lt 5000000 ] && [ ! -x .venv/bin/handover ]; then
+  echo "warning: $(( free_kb / 1024 )) MiB free on this disk; a fresh install needs about 4.5 GB" >&2
+fi
+
 PY=${PYTHON:-python3.11}
 command -v "$PY" >/dev/null 2>&1 || PY=python3
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
