@@ -66,6 +66,9 @@ def opened_joint_positions(q_receive: np.ndarray, opening: float = 0.6) -> np.nd
 
 def smoothstep(s):
     """0 to 1 over s in [0, 1] with zero slope at both ends (no jump in speed)."""
+    if isinstance(s, float):  # the simulated hand's targets call this every plant step
+        s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+        return s * s * (3.0 - 2.0 * s)
     s = np.clip(s, 0.0, 1.0)
     return s * s * (3.0 - 2.0 * s)
 

@@ -14,6 +14,8 @@ hand is seen), ``task``, ``object_id``, the station commands (``ur5e.position``,
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -32,6 +34,12 @@ from handover.types import (
     Utterance,
 )
 
+
+
+def _request_id(value) -> int:
+    """A stage's ``answered`` reading as a request id; -1 where it is not a number yet."""
+    value = float(value)
+    return int(round(value)) if math.isfinite(value) else -1
 
 class SequencerSystem(LeafSystem):
     def __init__(self, mounting, q_start, *, config: SequencerConfig = SequencerConfig(), period_s: float = 0.01):
@@ -95,7 +103,7 @@ class SequencerSystem(LeafSystem):
         seq: HandoverSequence = state.get_mutable_abstract_state(self._seq).get_mutable_value()
         if seq.status.finished:
             return
-        answered = {n: int(round(np.nan_to_num(p.Eval(context)[0], nan=-1.0))) for n, p in self._answered.items()}
+        answered = {n: _request_id(p.Eval(context)[0]) for n, p in self._answered.items()}
         u: Utterance = self._utterance.Eval(context)
         seq.step(SequencerInputs(
             t=context.get_time(),

@@ -109,3 +109,12 @@ def test_one_search_at_the_widest_reach_answers_every_nearer_one():
             assert (direct is None) == (derived is None), (trial, reach)
             if direct is not None:
                 assert np.array_equal(direct, derived)
+
+
+def test_smoothstep_scalar_path_matches_the_array_path():
+    from handover.control.receiver import smoothstep
+
+    s = np.linspace(-0.5, 1.5, 41)
+    scalar = np.array([smoothstep(float(v)) for v in s])
+    np.testing.assert_array_equal(scalar, smoothstep(s))
+    assert smoothstep(-1.0) == 0.0 and smoothstep(2.0) == 1.0 and smoothstep(0.5) == 0.5
