@@ -47,7 +47,10 @@ class SequencerConfig:
     release_min_s: float = 0.4
     release_timeout_s: float = 1.5
     settle_s: float = 0.3  # after the retreat, before "done"
-    empty_grip_margin_m: float = 0.002  # closed this near the stop: nothing in the gripper
+    # Closed this near the stop: nothing in the gripper. Closing on nothing, the fingers
+    # reach the stop; a grip on a thin part stops them short of it (eyeglasses held on a
+    # 2.5 mm lens read 2.2 mm, and a 2 mm margin called that an empty gripper).
+    empty_grip_margin_m: float = 0.0005
     max_tracking_error_rad: float = 0.25  # beyond this the arm has hit something: stop
     # A protective stop on the external force at the flange, as the UR controller's force
     # limit does (on the reading with the payload compensated: the tool's load at rest

@@ -136,6 +136,14 @@ def test_the_protective_stop_counts_only_external_force_not_the_tools_own_load()
 def test_an_empty_gripper_stops_the_delivery():
     seq, _ = _run(Script(width=0.0005))
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
+    seq, _ = _run(Script(width=0.001))  # at the stop: nothing between the fingers
+    assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
+
+
+def test_a_grip_on_a_thin_part_is_not_taken_for_an_empty_gripper():
+    # Eyeglasses held on a 2.5 mm lens read 2.2 mm, 1.2 mm short of the stop.
+    seq, _ = _run(Script(width=0.0022, weight_taken_at=3.0))
+    assert seq.status.stage == Stage.DONE and seq.status.released
 
 
 def test_an_object_drawn_out_of_the_gripper_while_waiting_is_let_go_and_the_arm_retreats():
