@@ -161,6 +161,13 @@ def nearest_point_distance(query: torch.Tensor, points: torch.Tensor) -> tuple[t
     its index (B, N). Differentiable in both, as ``cdist(...).min`` is (through the nearest
     pair only), without that one's backward pass over every pair: the pair search runs
     without the graph, and only the N chosen distances are recorded."""
+    nearest, idx = _nearest_points(query, points)
+    return torch.linalg.vector_norm(query - nearest, dim=-1), idx
+
+
+def _nearest_points(query: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The nearest of (B or 1, M, 3) points to each (B, N, 3) query point (B, N, 3; in the
+    graph) and its index (B, N; searched without it)."""
     with torch.no_grad():
         if points.shape[0] == 1:  # one set for every query: a k-d tree, quicker than the dense search
             q = query.detach().cpu().numpy().reshape(-1, 3).astype(np.float64)
@@ -168,18 +175,18 @@ def nearest_point_distance(query: torch.Tensor, points: torch.Tensor) -> tuple[t
             idx = torch.as_tensor(idx, dtype=torch.long, device=query.device).reshape(query.shape[:2])
         else:
             idx = torch.cdist(query, points).argmin(dim=-1)
-    nearest = torch.gather(points.expand(query.shape[0], -1, -1), 1, idx[..., None].expand(-1, -1, 3))
-    return torch.linalg.vector_norm(query - nearest, dim=-1), idx
+    return torch.gather(points.expand(query.shape[0], -1, -1), 1, idx[..., None].expand(-1, -1, 3)), idx
 
 
 def cloud_signed_distance(query: torch.Tensor, cloud_points: torch.Tensor, cloud_normals: torch.Tensor):
     """Signed distance of (B, N, 3) query points to an oriented cloud (M, 3): the distance to
     the nearest cloud point, negative when the query lies behind that point's normal.
     Returns (distance (B, N), index of the nearest point (B, N))."""
-    dist, idx = nearest_point_distance(query, cloud_points[None].to(query))
-    nearest = cloud_points.to(query)[idx]
+    nearest, idx = _nearest_points(query, cloud_points[None].to(query))
+    offset = query - nearest
+    dist = torch.linalg.vector_norm(offset, dim=-1)
     normal = cloud_normals.to(query)[idx]
-    side = ((query - nearest) * normal).sum(-1)
+    side = (offset * normal).sum(-1)
     # Inside: the plane distance is the better estimate (the nearest sample may be off to
     # the side); outside: the Euclidean one.
     return torch.where(side < 0, side, dist), idx

@@ -233,9 +233,7 @@ def plan_handover_motion(
         X_OG, X_WG_handover, X_WG_grasp, X_pre = (X @ FINGERS_SWAPPED for X in (X_OG, X_WG_handover, X_WG_grasp, X_pre))
         if carry_tilt is not None:  # its axis is in the gripper frame, which turned
             carry_tilt = dataclasses.replace(carry_tilt, u_G=FINGERS_SWAPPED[:3, :3] @ np.asarray(carry_tilt.u_G, float))
-        for name in ik:
-            ik[name] = ik[name].copy()
-            ik[name][WRIST_3] += turn
+        ik = {name: q + turn * np.eye(6)[WRIST_3] for name, q in ik.items()}
     timings["ik"] = time.perf_counter() - t0
     X_lift = X_WG_grasp.copy()
     X_lift[2, 3] += config.lift_height_m

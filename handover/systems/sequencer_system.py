@@ -35,11 +35,11 @@ from handover.types import (
 )
 
 
-
 def _request_id(value) -> int:
     """A stage's ``answered`` reading as a request id; -1 where it is not a number yet."""
     value = float(value)
     return int(round(value)) if math.isfinite(value) else -1
+
 
 class SequencerSystem(LeafSystem):
     def __init__(self, mounting, q_start, *, config: SequencerConfig = SequencerConfig(), period_s: float = 0.01):
