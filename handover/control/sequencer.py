@@ -40,6 +40,7 @@ class SequencerConfig:
     # or pulls sideways this hard: fingers closing on the object push it by 5-12 N
     # sideways before they hold it; a person taking it draws it 1-2 cm against the arm.
     pull_force_n: float = 15.0
+    pull_max_press_n: float = 1.0  # the reading's noise at rest: more than this down is a push
     # Opening before the retreat: the fingers clear the object by this much a side, or the
     # gripper is fully open, or this long has passed (the retreat drags pads that still
     # brush the object out of the receiver's hand).
@@ -356,6 +357,12 @@ class HandoverSequence:
                 # by the receiver, or dropped). Nothing is left to hand over: open, retreat.
                 o.gripper_width_m = self.open_width_m
                 self._enter(Stage.RELEASING, t)
+            elif m.wrench_base is None and m.approach_samples:
+                # The load carried at rest in the pause before the hand, nobody touching it:
+                # the reference the receiver's taking is measured against. (At the hand the
+                # arm may never come to rest: the receiver is already closing on the object
+                # and drawing it, and a reference taken then would hold part of their pull.)
+                m.wrench_base = np.mean(m.approach_samples, axis=0)
             elif m.wrench_base is None and (np.max(np.abs(x.v)) > self.cfg.settled_speed_rad_s or tau < 0.05):
                 m.wrench_samples = []  # the arm still settles: its own dynamics load the sensor
                 m.t_settled = None
@@ -368,9 +375,13 @@ class HandoverSequence:
                 weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
                 threshold = max(self.cfg.grip_min_force_n, self.cfg.grip_load_share * weight)
                 # The receiver takes the load: the weight the flange carries drops (Fz,
-                # negative down, rises), or the person pulls the object away.
+                # negative down, rises), or the person pulls the object away. A pull does not
+                # press the object down: fingers closing on it from above push it sideways
+                # and down at once, and letting go then drops it out of the hand.
                 change = w - m.wrench_base
-                taken = change[2] >= threshold or np.linalg.norm(change[:2]) >= max(self.cfg.pull_force_n, weight)
+                pulled = (np.linalg.norm(change[:2]) >= max(self.cfg.pull_force_n, weight)
+                          and change[2] >= -self.cfg.pull_max_press_n)
+                taken = change[2] >= threshold or pulled
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

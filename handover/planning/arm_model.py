@@ -388,6 +388,15 @@ class ArmModel:
         pairs = sorted(query.ComputeSignedDistancePairwiseClosestPoints(0.5), key=lambda p: p.distance)[:count]
         return [(inspector.GetName(p.id_A), inspector.GetName(p.id_B), float(p.distance)) for p in pairs]
 
+    def nearest_turn(self, q_arm: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """The same configuration as ``q_arm`` with each joint on its turn nearest
+        ``q_ref``'s, where that turn lies within the joint's limits (a UR5e joint turns
+        two full turns, so one pose has up to two angles per joint, a whole turn apart)."""
+        q = np.asarray(q_arm, float)
+        near = _nearest_turn(q, np.asarray(q_ref, float))
+        inside = (near >= self.q_lower[:6]) & (near <= self.q_upper[:6])
+        return np.where(inside, near, q)
+
     def seed_towards(self, q_seed: np.ndarray, p_W: np.ndarray) -> np.ndarray:
         """``q_seed`` with the base joint turned so the TCP faces ``p_W``'s azimuth: an IK
         seed on the right side of the robot (SNOPT rarely swings the base by itself)."""

@@ -295,6 +295,10 @@ def plan_handover_motion(
         if not r.success:
             tried.append("no IK at its start")
             continue
+        # The carry comes from the lift: the wrist joints on the turns nearest it (the
+        # handover's solution was chosen nearest another seed; a whole turn of wrist 1 in
+        # the carry swings the object through the table).
+        r = dataclasses.replace(r, q=arm_carry.nearest_turn(r.q, q_lift))
         planned += 1
         try:
             # Into the hand: the object enters the receiver's grasp, so only the robot
@@ -317,7 +321,9 @@ def plan_handover_motion(
         mid = np.array(X_prehand)
         mid[:3, 3] = 0.5 * (X_lift[:3, 3] + X_prehand[:3, 3])
         mid[2, 3] = max(X_lift[2, 3], X_prehand[2, 3]) + 0.10
-        return (None, *_waypoints(arm_carry, [mid, X_lift], r.q))
+        # (Above the lift from the lift's own joints: from the far end the local solver
+        # often finds none.)
+        return (None, *_waypoints(arm_carry, [mid], r.q), *_waypoints(arm_carry, [X_lift], q_lift))
 
     # Carrying: gentler accelerations, so the grip does not have to fight the object's inertia.
     carry_limits = dataclasses.replace(lim, acceleration_rad_s2=config.carry_acceleration_rad_s2)

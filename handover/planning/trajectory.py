@@ -142,7 +142,8 @@ def plan_transit(
         direct.solve_s = time.perf_counter() - t0
         return direct
     failures = []
-    for q_via in (via_candidates() if callable(via_candidates) else via_candidates):
+    vias = list(via_candidates() if callable(via_candidates) else via_candidates)
+    for q_via in vias:
         warm = None
         for samples in collision_samples:
             try:
@@ -159,7 +160,36 @@ def plan_transit(
             seg = Segment(name, traj, time.perf_counter() - t0, clear)
             seg.notes = {"attempts": len(failures) + 1}
             return seg
+    # The optimiser did not converge from any seed (SNOPT gives up on some carries whose
+    # straight path is blocked, kSolverSpecificError or its iteration limit): the straight
+    # joint paths to a detour waypoint and on from it, resting there, when both are clear.
+    # Slower by the stop, but checked as densely as the direct path.
+    for q_via in vias:
+        if q_via is None:
+            continue
+        detour = via_transit(arm, name, q_start, q_via, q_goal, limits, tilt)
+        if detour is not None:
+            detour.solve_s = time.perf_counter() - t0
+            detour.notes["attempts"] = len(failures) + 1
+            return detour
+        failures.append("the straight paths through a waypoint are blocked")
     raise PlanningError(name, "no collision-free trajectory: " + "; ".join(dict.fromkeys(failures)))
+
+
+def via_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_via: np.ndarray, q_goal: np.ndarray,
+                limits: MotionLimits = MotionLimits(), tilt=None) -> Segment | None:
+    """Two ``direct_transit`` legs, to ``q_via`` and on to ``q_goal``, each from rest to
+    rest, as one segment; None when either leg is blocked."""
+    first = direct_transit(arm, name, q_start, q_via, limits, tilt)
+    second = direct_transit(arm, name, q_via, q_goal, limits, tilt) if first is not None else None
+    if second is None:
+        return None
+    traj = first.trajectory.Clone()
+    tail = second.trajectory.Clone()
+    tail.shiftRight(traj.end_time() - tail.start_time())
+    traj.ConcatenateInTime(tail)
+    return Segment(name, traj, 0.0, min(first.min_clearance_m, second.min_clearance_m),
+                   notes={"path": "direct through a waypoint"})
 
 
 def rest_to_rest_profile(q_start: np.ndarray, q_goal: np.ndarray, limits: MotionLimits) -> PiecewisePolynomial:

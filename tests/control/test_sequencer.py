@@ -104,6 +104,41 @@ def test_a_force_beyond_the_limit_is_a_protective_stop():
     assert "protective stop" in seq.status.reason and not seq.status.released
 
 
+class _ReceiverAtWork(Script):
+    """At the hand the arm never comes to rest: the receiver closes on the object and
+    draws it from the first moment (the joints move on), while the flange reads
+    ``force_at_hand`` (N, world) besides the tool and the object's weight."""
+
+    def __init__(self, force_at_hand, since_s=0.3):
+        super().__init__(weight_taken_at=None)
+        self.force_at_hand, self.since_s = np.asarray(force_at_hand, float), since_s
+
+    def inputs(self, seq, t, q):
+        x = super().inputs(seq, t, q)
+        if seq.status.stage == Stage.WAITING_FOR_GRIP:
+            x.v = np.full(6, 0.05)  # jostled by the hand, faster than "settled"
+            if t - seq.m.t_stage >= self.since_s:
+                x.wrench = x.wrench + np.concatenate([self.force_at_hand, np.zeros(3)])
+        return x
+
+
+def test_the_load_taken_is_judged_against_the_load_at_rest_before_the_hand():
+    # The person lifts most of the 0.6 kg object while the arm is still being moved by
+    # their hand: the reference is the load in the pause before the hand, so it releases.
+    seq, _ = _run(_ReceiverAtWork([0.0, 0.0, 5.5]))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    assert seq.status.stage_times_s["releasing"] - seq.status.stage_times_s["waiting_for_grip"] < 1.0
+
+
+def test_fingers_pushing_the_object_sideways_and_down_are_not_a_pull():
+    # 18 N sideways with 12 N down: a thumb closing from above, not a hand holding it.
+    seq, _ = _run(_ReceiverAtWork([12.0, -13.0, -12.0]))
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    # The same sideways force with the load still carried as before is a pull: let go.
+    seq, _ = _run(_ReceiverAtWork([12.0, -13.0, 0.0]))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+
+
 class _PushedOnTheCarry(Script):
     """The tool's own load as the flange reads it (the gripper's 11.8 N at rest, and the
     0.6 kg object's weight once gripped), and a downward push of ``push_n`` between the

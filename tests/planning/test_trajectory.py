@@ -209,3 +209,49 @@ def test_the_planning_model_of_an_object_keeps_its_collision_shapes_only():
     q = arm.solve_ik(X_WG, np.array([-0.4, -1.2, 1.8, -2.2, -1.57, 0.0]), min_distance_m=None)
     assert q.success
     assert arm.min_distance_m(q.q) < 0.0
+
+
+def test_a_configuration_is_moved_onto_the_joint_turns_nearest_a_reference_within_the_limits():
+    arm = ArmModel("inward")
+    q = np.array([0.5, -1.0, 3.0, 3.0, -1.5, 6.0])
+    ref = np.array([0.4, -1.0, -3.0, -2.5, -1.5, -0.5])
+    near = arm.nearest_turn(q, ref)
+    # Wrist 1 and wrist 3 a whole turn back (the same pose); the elbow, whose limits span
+    # one turn, stays where it was (3.0 - 2 pi is beyond -pi).
+    np.testing.assert_allclose(near, [0.5, -1.0, 3.0, 3.0 - 2 * np.pi, -1.5, 6.0 - 2 * np.pi])
+    np.testing.assert_allclose(arm.tcp_pose(near), arm.tcp_pose(q), atol=1e-9)
+
+
+def test_when_the_optimiser_fails_the_straight_paths_through_a_clear_waypoint_are_taken(world, monkeypatch):
+    from handover.planning import trajectory
+    from handover.planning.trajectory import via_transit
+
+    arm, _, _, q_goal = world
+    limits = MotionLimits()
+    q_via = 0.5 * (HOME + q_goal) + np.array([0.0, -0.3, 0.0, 0.0, 0.0, 0.0])  # the upper arm raised on the way
+    blocked = [None]
+
+    def the_direct_path_is_blocked(arm_, name, q_from, q_to, *a, **kw):
+        if np.allclose(q_from, HOME) and np.allclose(q_to, q_goal):
+            return blocked[0]
+        return real_direct(arm_, name, q_from, q_to, *a, **kw)
+
+    def never_converges(*a, **kw):
+        raise trajectory._SolveFailed("trajectory optimisation did not converge (kSolverSpecificError)")
+
+    real_direct = trajectory.direct_transit
+    monkeypatch.setattr(trajectory, "direct_transit", the_direct_path_is_blocked)
+    monkeypatch.setattr(trajectory, "_solve_transit", never_converges)
+    seg = plan_transit(arm, "carry to the person", HOME, q_goal, limits, via_candidates=(None, q_via))
+    assert seg.notes["path"] == "direct through a waypoint"
+    ts, qs = dense_samples(seg.trajectory, 0.002)
+    np.testing.assert_allclose(qs[:, 0], HOME, atol=1e-9)
+    np.testing.assert_allclose(qs[:, -1], q_goal, atol=1e-9)
+    at_via = np.argmin(np.linalg.norm(qs - q_via[:, None], axis=0))
+    np.testing.assert_allclose(qs[:, at_via], q_via, atol=1e-4)  # it passes through the waypoint, at rest
+    assert np.max(np.abs(seg.trajectory.EvalDerivative(ts[at_via], 1))) < 0.05
+    assert min(arm.min_distance_m(q) for q in qs.T[::10]) >= limits.min_clearance_m
+    # A waypoint whose legs are blocked too: the failure says every way was tried.
+    with pytest.raises(PlanningError, match="the straight paths through a waypoint are blocked"):
+        plan_transit(arm, "carry to the person", HOME, q_goal, limits, via_candidates=(None, HOME + np.array([0, 0, 0, 0, 0, 0.0])))
+    assert via_transit(arm, "carry", HOME, q_via, q_goal, limits) is not None
