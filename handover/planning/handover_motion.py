@@ -44,10 +44,14 @@ class HandoverMotionConfig:
     approach_tries: int = 6  # of those clear of the fingers, best first, planned until one works
     pick_approach_speed_m_s: float = 0.30  # far from the person
     close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
-    carry_acceleration_rad_s2: float = 3.0
+    carry_acceleration_rad_s2: float = 4.5
     settle_before_hand_s: float = 0.3
     limits: MotionLimits = field(default_factory=MotionLimits)
 
+
+# The final approach into the hand peaks just under the near-hand speed limit (its
+# smoothstep profile's peak; the retimed check measures it against the limit).
+FINAL_APPROACH_SPEED_SHARE = 0.96
 
 # The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
 TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home")
@@ -304,7 +308,7 @@ def plan_handover_motion(
             # Into the hand: the object enters the receiver's grasp, so only the robot
             # itself is checked against the hand (arm_empty).
             final = plan_straight(arm_empty, FINAL_APPROACH_SEGMENT, r.q, X_WG_handover, lim,
-                                  tcp_speed_m_s=min(lim.approach_tcp_speed_m_s, lim.near_hand_tcp_speed_m_s), min_distance_m=0.003)
+                                  tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * lim.near_hand_tcp_speed_m_s, min_distance_m=0.003)
             break
         except PlanningError as e:
             tried.append(e.reason)
