@@ -123,9 +123,10 @@ def plan_transit(
     tilt=None,
 ) -> Segment:
     """A collision-free, short transit from rest to rest: the straight joint path when it
-    is clear (``direct_transit``); else KTO + SNOPT, seeded in turn by the straight joint
-    path, then one through each IK waypoint of ``via_candidates`` (or of what it returns,
-    when it is a function: waypoints cost an IK solve each, spent only when needed);
+    is clear (``direct_transit``); else KTO + SNOPT seeded by the straight joint path;
+    else the straight paths through an IK waypoint of ``via_candidates`` (or of what it
+    returns, when it is a function: waypoints cost an IK solve each, spent only when
+    needed), resting there (``via_transit``); else KTO + SNOPT seeded through each one;
     collision constraints at ``collision_samples`` path points, more when the dense check
     after solving finds the sparse ones missed something. ``tilt`` (a
     ``pick.CarryTiltLimit``): the TCP keeps to the orientations in which the grip holds
@@ -143,7 +144,8 @@ def plan_transit(
         return direct
     failures = []
     vias = list(via_candidates() if callable(via_candidates) else via_candidates)
-    for q_via in vias:
+
+    def optimised(q_via) -> Segment | None:
         warm = None
         for samples in collision_samples:
             try:
@@ -151,28 +153,37 @@ def plan_transit(
                                             tilt)
             except _SolveFailed as e:
                 failures.append(str(e))
-                break
+                return None
             try:
                 clear = check_segment(arm, name, traj, limits, tilt)
             except PlanningError as e:
                 failures.append(e.reason)
                 continue
-            seg = Segment(name, traj, time.perf_counter() - t0, clear)
-            seg.notes = {"attempts": len(failures) + 1}
+            return Segment(name, traj, time.perf_counter() - t0, clear, notes={"attempts": len(failures) + 1})
+        return None
+
+    def detour(q_via) -> Segment | None:
+        seg = via_transit(arm, name, q_start, q_via, q_goal, limits, tilt)
+        if seg is None:
+            failures.append("the straight paths through a waypoint are blocked")
+            return None
+        seg.solve_s = time.perf_counter() - t0
+        seg.notes["attempts"] = len(failures) + 1
+        return seg
+
+    # The optimiser from the straight path first; when SNOPT does not converge from it
+    # (kSolverSpecificError or its iteration limit, on some carries whose straight path
+    # is blocked), the straight joint paths to a detour waypoint and on from it, resting
+    # there: slower by the stop, but checked as densely as the direct path, and found in
+    # milliseconds where each optimiser run through a waypoint costs up to seconds, which
+    # come last.
+    waypoints = [q for q in vias if q is not None]
+    attempts = ([lambda: optimised(None)] if len(waypoints) < len(vias) else []) + \
+        [lambda q=q: detour(q) for q in waypoints] + [lambda q=q: optimised(q) for q in waypoints]
+    for attempt in attempts:
+        seg = attempt()
+        if seg is not None:
             return seg
-    # The optimiser did not converge from any seed (SNOPT gives up on some carries whose
-    # straight path is blocked, kSolverSpecificError or its iteration limit): the straight
-    # joint paths to a detour waypoint and on from it, resting there, when both are clear.
-    # Slower by the stop, but checked as densely as the direct path.
-    for q_via in vias:
-        if q_via is None:
-            continue
-        detour = via_transit(arm, name, q_start, q_via, q_goal, limits, tilt)
-        if detour is not None:
-            detour.solve_s = time.perf_counter() - t0
-            detour.notes["attempts"] = len(failures) + 1
-            return detour
-        failures.append("the straight paths through a waypoint are blocked")
     raise PlanningError(name, "no collision-free trajectory: " + "; ".join(dict.fromkeys(failures)))
 
 
@@ -232,6 +243,9 @@ def direct_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_goal: np.nda
     return Segment(name, rest_to_rest_profile(q_start, q_goal, limits), 0.0, clear, notes={"attempts": 1, "path": "direct"})
 
 
+KTO_MAJOR_ITERATIONS = 100  # per SNOPT solve (was 400)
+
+
 class _SolveFailed(RuntimeError):
     pass
 
@@ -284,7 +298,11 @@ def _solve_transit(arm, q_start, q_goal, limits, q_via, num_control_points, coll
         for si in path_points:
             trajopt.AddPathPositionConstraint(upright, float(si))
     solver = SnoptSolver()
-    prog.SetSolverOption(solver.solver_id(), "Major iterations limit", 400)
+    # Most solves converge in well under a second; a few crawl on for most of a minute (a
+    # carry ending at the hand, its 120 collision spheres at every path point, 0.1 s an
+    # iteration) to "accuracy not achieved": the limit cuts those to seconds, and the
+    # detours in ``plan_transit`` take over when they fail.
+    prog.SetSolverOption(solver.solver_id(), "Major iterations limit", KTO_MAJOR_ITERATIONS)
     result = solver.Solve(prog)
     if not result.is_success():
         raise _SolveFailed(f"trajectory optimisation did not converge ({result.get_solution_result().name}"
