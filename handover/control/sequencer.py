@@ -30,7 +30,9 @@ from handover.types import FINAL_APPROACH_SEGMENT, HandoverStatus, Stage
 class SequencerConfig:
     perception_attempts: int = 3
     grip_timeout_s: float = 6.0  # the receiver never took the object: retreat holding it
-    grip_baseline_s: float = 0.15  # averaging the carried load once the arm has settled
+    # The carried load at rest is read in the pause before the hand; without that pause,
+    # it is averaged this long once the arm has settled at the hand.
+    grip_baseline_s: float = 0.15
     settled_speed_rad_s: float = 0.02
     # The receiver carries most of the weight, and at least this much (the flange reading
     # holds within 1 N at rest, with the command streamed smoothly).

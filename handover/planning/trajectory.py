@@ -178,10 +178,10 @@ def plan_transit(
     # milliseconds where each optimiser run through a waypoint costs up to seconds, which
     # come last.
     waypoints = [q for q in vias if q is not None]
-    attempts = ([lambda: optimised(None)] if len(waypoints) < len(vias) else []) + \
-        [lambda q=q: detour(q) for q in waypoints] + [lambda q=q: optimised(q) for q in waypoints]
-    for attempt in attempts:
-        seg = attempt()
+    tries = [(optimised, None)] * (len(waypoints) < len(vias)) + [(detour, q) for q in waypoints] + \
+        [(optimised, q) for q in waypoints]
+    for attempt, q_via in tries:
+        seg = attempt(q_via)
         if seg is not None:
             return seg
     raise PlanningError(name, "no collision-free trajectory: " + "; ".join(dict.fromkeys(failures)))
@@ -195,10 +195,7 @@ def via_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_via: np.ndarray
     second = direct_transit(arm, name, q_via, q_goal, limits, tilt) if first is not None else None
     if second is None:
         return None
-    traj = first.trajectory.Clone()
-    tail = second.trajectory.Clone()
-    tail.shiftRight(traj.end_time() - tail.start_time())
-    traj.ConcatenateInTime(tail)
+    traj, _ = concatenate([first, second])
     return Segment(name, traj, 0.0, min(first.min_clearance_m, second.min_clearance_m),
                    notes={"path": "direct through a waypoint"})
 
@@ -243,7 +240,7 @@ def direct_transit(arm: ArmModel, name: str, q_start: np.ndarray, q_goal: np.nda
     return Segment(name, rest_to_rest_profile(q_start, q_goal, limits), 0.0, clear, notes={"attempts": 1, "path": "direct"})
 
 
-KTO_MAJOR_ITERATIONS = 100  # per SNOPT solve (was 400)
+KTO_MAJOR_ITERATIONS = 100  # per SNOPT solve (see _solve_transit)
 
 
 class _SolveFailed(RuntimeError):
