@@ -48,6 +48,7 @@ HOLD_CHECK_S = 1.0
 LIFTED_AFTER_CLOSE_S = 0.5  # the grip has settled and the object is off the table
 MAX_GRIP_CREEP_M = 0.02  # more than this in the gripper between the lift and the hand: the grasp did not hold
 MAX_EPISODE_S = 30.0
+NOT_HOLDING = "the receiver was not holding the object"
 
 
 @dataclass
@@ -167,6 +168,9 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     tcp = plant.GetFrameByName("tcp")
     planner = diagram.GetSubsystemByName("motion_planning")
     t_lifted, X_GO_lifted, creep = None, None, None
+    receiver_held = ReceiverHoldTrace()
+    palm = plant.GetBodyByName("palm", plant.GetModelInstanceByName("receiver"))
+    com_in_palm = None
     while context.get_time() < MAX_EPISODE_S:
         simulator.AdvanceTo(context.get_time() + 0.05)
         status = diagram.GetOutputPort("status").Eval(context)
@@ -187,6 +191,10 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             X_GO_lifted = _object_in_gripper(tcp, body, plant_context)
         if X_GO_lifted is not None and creep is None and (status.stage != Stage.DELIVERING or status.finished):
             creep = _creep(X_GO_lifted, _object_in_gripper(tcp, body, plant_context))
+        receiver_held.observe(status.stage, bool(station.GetOutputPort("sim.receiver.holding").Eval(station_context)[0] > 0.5))
+        if status.stage == Stage.WAITING_FOR_GRIP and com_in_palm is None:
+            X_PW = palm.EvalPoseInWorld(plant_context).inverse()
+            com_in_palm = X_PW.multiply(body.EvalPoseInWorld(plant_context).multiply(body.CalcCenterOfMassInBodyFrame(plant_context)))
         if (status.stage == Stage.RELEASING or status.released) and release_pose is None:
             release_pose = body.EvalPoseInWorld(plant_context)
             points_W = release_pose.multiply(np.asarray(load_object(rec.object_id).mesh.vertices, float).T).T
@@ -229,7 +237,11 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     rec.times_s["real_time_factor"] = rec.times_s["simulated"] / physics_wall if physics_wall > 0 else float("nan")
     rec.checks = {"grip_creep_m": None if creep is None else creep[0], "grip_creep_deg": None if creep is None else creep[1],
                   "arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
-                  "receiver_holding_after": holding, "object_height_after_m": float(p_end[2])}
+                  "receiver_holding_after": holding, "object_height_after_m": float(p_end[2]),
+                  # How the receiver's hold went (the simulated hand's own flag, sampled as the
+                  # checks are): held at all before the release, at the release, as the arm left.
+                  **receiver_held.as_checks(),
+                  "object_com_in_palm_at_arrival_m": None if com_in_palm is None else [float(v) for v in com_in_palm]}
 
     # The first check failed, in the order of the module docstring.
     failed = status.stage == Stage.FAILED
@@ -250,9 +262,57 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     elif touched_receiver:
         rec.failure, rec.reason = "safe", "the robot touched the receiver's hand or forearm"
     elif not holding:
-        rec.failure, rec.reason = "held", f"the receiver was not holding the object {HOLD_CHECK_S:.0f} s after the release"
+        rec.failure, rec.reason = "held", f"{NOT_HOLDING} {HOLD_CHECK_S:.0f} s after the release: {receiver_held.how_lost()}"
     else:
         rec.success = True
+
+
+@dataclass
+class ReceiverHoldTrace:
+    """The simulated receiver's holding flag through the handover (palm and a finger, or
+    thumb and a finger, on the object), sampled at the bench's checks: whether a hold was
+    formed by the release, whether it was there when the gripper began to open
+    and when the arm began to leave. It tells a receiver that never got a grip from one
+    that lost it as the gripper opened or as the arm withdrew."""
+
+    before_release: bool = False
+    at_release: bool | None = None
+    at_retreat: bool | None = None
+
+    def observe(self, stage: Stage, holding: bool) -> None:
+        if stage in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP):
+            self.before_release |= holding
+        elif stage == Stage.RELEASING and self.at_release is None:
+            self.at_release = holding
+            self.before_release |= holding  # the grip formed in the tick the gripper began to open
+        elif stage == Stage.RETREATING and self.at_retreat is None:
+            self.at_retreat = holding
+
+    def how_lost(self) -> str:
+        if not self.before_release:
+            return "it never held it (no palm-and-finger or thumb-and-finger grip) before the gripper let go"
+        if not self.at_release:
+            return "it held it, but no longer when the gripper began to open"
+        if self.at_retreat is False:
+            return "it held it when the gripper began to open and lost it as the fingers opened"
+        return "it held it when the gripper had opened and lost it as the arm withdrew or afterwards"
+
+    def as_checks(self) -> dict:
+        return {"receiver_held_before_release": self.before_release, "receiver_holding_at_release": self.at_release,
+                "receiver_holding_at_retreat": self.at_retreat}
+
+
+def held_breakdown(records: list[dict]) -> dict[str, int]:
+    """The held failures by how the hold was lost (``ReceiverHoldTrace.how_lost``)."""
+    out: dict[str, int] = {}
+    for r in records:
+        if r.get("failure") == "held":
+            reason = r["reason"]
+            # "not holding ... after the release: <how>"; or the episode ended before a
+            # release ("did not take the object within 6 s", "protective stop: 119 N ...").
+            why = reason.split(": ", 1)[1] if reason.startswith(NOT_HOLDING) and ": " in reason else reason.split(":")[0]
+            out[why] = out.get(why, 0) + 1
+    return out
 
 
 def receiving_point_W(hand) -> np.ndarray:
@@ -355,6 +415,7 @@ def summarise(records: list[dict]) -> dict:
         if rows:
             out[f"{subset}_success_rate"] = float(np.mean([r["success"] for r in rows]))
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
+    out["held_failures"] = held_breakdown(records)
     for k in ("imagination", "planning", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
     # Per trajectory (the issue's "planning per trajectory"), over every planned episode.
@@ -449,4 +510,6 @@ def main_bench(argv=None) -> int:
               f"{s['planning_trajectories']}), execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
               f"simulation at {s['median_real_time_factor']:.2f}x real time; "
               f"failures {s['failures']}")
+        for why, n in s["held_failures"].items():
+            print(f"  held, {n}: {why}")
     return 0

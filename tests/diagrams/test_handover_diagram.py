@@ -101,6 +101,31 @@ def test_a_protective_stop_is_a_safety_failure_only_where_the_robot_touched_the_
     assert _failure_class(stop(Stage.WAITING_FOR_GRIP), touched_receiver=False) == "held"  # the receiver pulled too hard
 
 
+def test_a_held_failure_says_whether_the_receiver_never_gripped_or_lost_the_object_and_when():
+    from handover.bench.handover_bench import ReceiverHoldTrace, held_breakdown
+    from handover.types import Stage
+
+    def trace(samples):
+        t = ReceiverHoldTrace()
+        for stage, holding in samples:
+            t.observe(stage, holding)
+        return t
+
+    never = trace([(Stage.DELIVERING, False), (Stage.WAITING_FOR_GRIP, False), (Stage.RELEASING, False), (Stage.RETREATING, False)])
+    assert "never held" in never.how_lost() and never.as_checks()["receiver_held_before_release"] is False
+    opening = trace([(Stage.WAITING_FOR_GRIP, True), (Stage.RELEASING, True), (Stage.RETREATING, False)])
+    assert "as the fingers opened" in opening.how_lost()
+    withdrawing = trace([(Stage.WAITING_FOR_GRIP, True), (Stage.RELEASING, True), (Stage.RETREATING, True)])
+    assert "as the arm withdrew" in withdrawing.how_lost()
+    assert withdrawing.as_checks() == {"receiver_held_before_release": True, "receiver_holding_at_release": True,
+                                       "receiver_holding_at_retreat": True}
+    records = [{"failure": "held", "reason": f"the receiver was not holding the object 1 s after the release: {t.how_lost()}"}
+               for t in (never, never, opening)]
+    records += [{"failure": "held", "reason": "protective stop: 119 N of external force on the flange (limit 80 N)"},
+                {"failure": "reach", "reason": "the object arrived 11 cm from the receiving point"}]
+    assert held_breakdown(records) == {never.how_lost(): 2, opening.how_lost(): 1, "protective stop": 1}
+
+
 def test_bench_refuses_unknown_objects_and_ablations(capsys):
     assert cli_main(["bench", "--objects", "spoon", "--trials", "1"]) == 2
     assert "spoon" in capsys.readouterr().err
@@ -129,6 +154,10 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_cup_over():
     assert summarise(records)["success_rate"] == 1.0, [(r["object_id"], r["hand"], r["failure"], r["reason"]) for r in records]
     for r in records:
         assert r["checks"]["receiver_holding_after"] and r["checks"]["grip_creep_m"] < 0.02
+        # Gripped before the gripper let go, and still held as the arm left; the object
+        # arrived between the palm and the fingers (palm frame: x towards the knuckles).
+        assert r["checks"]["receiver_held_before_release"] and r["checks"]["receiver_holding_at_retreat"]
+        assert 0.0 < r["checks"]["object_com_in_palm_at_arrival_m"][0] < 0.15
     # The planner's figures travel with the record: each trajectory's time within the total.
     from handover.planning.handover_motion import TRAJECTORIES
 
