@@ -15,7 +15,9 @@ object, the whole handover diagram simulated. It fails at the first check it fai
 * affordance — for S1 tools, the gripper's contacts lie on the human-usage region;
 * safe — any robot contact with the receiver's hand or forearm;
 * held — the receiver no longer holds the object 1 s after the gripper opened and
-  the arm retreated (the object fell, or was never taken);
+  the arm retreated (the object fell, or was never taken); the reason says how the
+  simulated receiver's hold went (``ReceiverHoldTrace``): never formed, gone by the
+  time the gripper opened, lost as the fingers opened, or lost as the arm withdrew;
 * other stages (perception, intent, imagination) are named as themselves.
 
 Times: imagination, selection and planning are wall-clock computation; execution is
