@@ -171,6 +171,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     planner = diagram.GetSubsystemByName("motion_planning")
     t_lifted, X_GO_lifted, creep = None, None, None
     receiver_held = ReceiverHoldTrace()
+    holding_port = station.GetOutputPort("sim.receiver.holding")  # looked up once: it is read every tick
     palm = plant.GetBodyByName("palm", plant.GetModelInstanceByName("receiver"))
     com_in_palm = None
     while context.get_time() < MAX_EPISODE_S:
@@ -193,7 +194,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             X_GO_lifted = _object_in_gripper(tcp, body, plant_context)
         if X_GO_lifted is not None and creep is None and (status.stage != Stage.DELIVERING or status.finished):
             creep = _creep(X_GO_lifted, _object_in_gripper(tcp, body, plant_context))
-        receiver_held.observe(status.stage, bool(station.GetOutputPort("sim.receiver.holding").Eval(station_context)[0] > 0.5))
+        receiver_held.observe(status.stage, bool(holding_port.Eval(station_context)[0] > 0.5))
         if status.stage == Stage.WAITING_FOR_GRIP and com_in_palm is None:
             X_PW = palm.EvalPoseInWorld(plant_context).inverse()
             com_in_palm = X_PW.multiply(body.EvalPoseInWorld(plant_context).multiply(body.CalcCenterOfMassInBodyFrame(plant_context)))
@@ -206,7 +207,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     if status.stage == Stage.DONE:
         simulator.AdvanceTo(context.get_time() + HOLD_CHECK_S)
     rec.times_s["sim_wall"] = time.perf_counter() - wall0
-    holding = bool(station.GetOutputPort("sim.receiver.holding").Eval(station_context)[0] > 0.5)
+    holding = bool(holding_port.Eval(station_context)[0] > 0.5)
     p_end = body.EvalPoseInWorld(plant_context).translation()
     if visualizer is not None:
         visualizer.StopRecording()
