@@ -42,10 +42,15 @@ class HandoverMotionConfig:
     prehandover_distances_m: tuple[float, ...] = (0.08, 0.12, 0.16)  # the final approach's length
     approach_directions: int = 48  # lines into the hand scored (over the palm's hemisphere)
     approach_tries: int = 6  # of those clear of the fingers, best first, planned until one works
-    pick_approach_speed_m_s: float = 0.30  # far from the person
-    close_s: float = 0.5  # the 2FG7 closes ~10 mm at its speed and settles its force
+    pick_approach_speed_m_s: float = 0.40  # into the open fingers' straddle, far from the person, nothing held
+    lift_speed_m_s: float = 0.30  # holding it: gentler, the grip bears the lift's acceleration
+    # The 2FG7 closes at up to 450 mm/s (OnRobot datasheet), 10 mm in about 0.03 s: the
+    # rest is the grip force settling on the object (about 0.1 s in the simulated servo).
+    close_s: float = 0.3
     carry_acceleration_rad_s2: float = 4.5
-    settle_before_hand_s: float = 0.3
+    # The carry's inertia dies out at the flange within 0.1 s; then the sequencer reads
+    # the load at rest over the pause's last SequencerConfig.touch_baseline_s.
+    settle_before_hand_s: float = 0.2
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
@@ -264,7 +269,7 @@ def plan_handover_motion(
     q_grasp = approach.trajectory.value(approach.trajectory.end_time()).ravel()
     segments.append(hold_segment("close", q_grasp, config.close_s))
     t0 = time.perf_counter()
-    lift = plan_straight(arm_carry, "lift", q_grasp, X_lift, lim, tcp_speed_m_s=config.pick_approach_speed_m_s,
+    lift = plan_straight(arm_carry, "lift", q_grasp, X_lift, lim, tcp_speed_m_s=config.lift_speed_m_s,
                          check=False, min_distance_m=None)
     timings["lift"] = time.perf_counter() - t0
     segments.append(lift)
