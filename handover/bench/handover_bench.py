@@ -156,7 +156,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     body = plant.GetBodyByName(f"{rec.object_id}_body")
     inspector = station.GetOutputPort("sim.query_object").Eval(station_context).inspector()
     robot = set(instance_collision_geometries(plant, *(plant.GetModelInstanceByName(n) for n in ("ur5e", "gripper"))))
-    receiver = set(instance_collision_geometries(plant, plant.GetModelInstanceByName("receiver")))
+    receiver_instance = plant.GetModelInstanceByName("receiver")
+    receiver = set(instance_collision_geometries(plant, receiver_instance))
     receiver |= {g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith("receiver_forearm")}
     visualizer = station.GetSubsystemByName("meshcat_visualizer") if meshcat is not None and record_html else None
     if visualizer is not None:
@@ -172,7 +173,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     t_lifted, X_GO_lifted, creep = None, None, None
     receiver_held = ReceiverHoldTrace()
     holding_port = station.GetOutputPort("sim.receiver.holding")  # looked up once: it is read every tick
-    palm = plant.GetBodyByName("palm", plant.GetModelInstanceByName("receiver"))
+    palm = plant.GetBodyByName("palm", receiver_instance)
     com_in_palm = None
     while context.get_time() < MAX_EPISODE_S:
         simulator.AdvanceTo(context.get_time() + 0.05)
