@@ -5,6 +5,8 @@ An episode: the object on the table, the receiver's hand sampled from the seed (
 hand issue's sampler does), a request drawn from the intent development set for that
 object, the whole handover diagram simulated. It fails at the first check it fails:
 
+* intent — the request was understood as asking for another object than the one on
+  the table (what followed acted on the wrong object);
 * stability — no fitting grasp, or the object slipped out of the gripper;
 * plan — no collision-free trajectory;
 * reach — no part of the object arrived within 10 cm of the receiving point (12 cm out
@@ -250,7 +252,10 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     # The first check failed, in the order of the module docstring.
     failed = status.stage == Stage.FAILED
     stage_failure = _failure_class(status, touched_receiver) if failed else ""
-    if creep is not None and creep[0] > MAX_GRIP_CREEP_M and stage_failure != "stability":
+    misunderstood = another_object_asked_for(status, rec.object_id)
+    if misunderstood:
+        rec.failure, rec.reason = "intent", misunderstood
+    elif creep is not None and creep[0] > MAX_GRIP_CREEP_M and stage_failure != "stability":
         # It arrived, but not as it was gripped: the grasp did not hold (first in the order).
         then = f"; then: {status.reason}" if failed and status.reason else ""
         rec.failure, rec.reason = "stability", f"the object crept {creep[0] * 100:.1f} cm ({creep[1]:.0f} deg) in the gripper during the carry{then}"
@@ -325,6 +330,15 @@ def receiving_point_W(hand) -> np.ndarray:
     from handover.hand import palm_centre_from_keypoints
 
     return palm_centre_from_keypoints(hand.keypoints_W_m) + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
+
+
+def another_object_asked_for(status, object_id: str) -> str:
+    """Why the episode failed at intent, when the request was understood as asking for
+    another object than ``object_id`` (the one on the table); "" when it was not."""
+    if not status.object_id or status.object_id == object_id:
+        return ""
+    then = f"; then: {status.reason}" if status.stage == Stage.FAILED and status.reason else ""
+    return f"the request was taken to ask for the {status.object_id}, not the {object_id}{then}"
 
 
 def _failure_class(status, touched_receiver: bool) -> str:

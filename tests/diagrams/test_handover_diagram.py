@@ -101,6 +101,18 @@ def test_a_protective_stop_is_a_safety_failure_only_where_the_robot_touched_the_
     assert _failure_class(stop(Stage.WAITING_FOR_GRIP), touched_receiver=False) == "held"  # the receiver pulled too hard
 
 
+def test_a_request_understood_as_another_object_is_an_intent_failure_whatever_followed():
+    from handover.bench.handover_bench import another_object_asked_for
+    from handover.types import HandoverStatus, Stage
+
+    wrong = HandoverStatus(stage=Stage.FAILED, failed_stage=Stage.SELECTING, object_id="toothbrush",
+                           reason="no feasible grasp: no grasp fits the object (width)")
+    why = another_object_asked_for(wrong, "bottle")
+    assert why.startswith("the request was taken to ask for the toothbrush, not the bottle") and "no grasp fits" in why
+    assert another_object_asked_for(HandoverStatus(stage=Stage.DONE, object_id="bottle"), "bottle") == ""
+    assert another_object_asked_for(HandoverStatus(stage=Stage.FAILED, failed_stage=Stage.INTENT), "bottle") == ""
+
+
 def test_a_held_failure_says_whether_the_receiver_never_gripped_or_lost_the_object_and_when():
     from handover.bench.handover_bench import ReceiverHoldTrace, held_breakdown
     from handover.types import Stage
