@@ -72,3 +72,26 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
 
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     return np.array([w, x, y, z])
+
+
+def turned_imagined_hand(hand, X_O: np.ndarray):
+    """The imagined hand moved by ``X_O`` (4x4, in the object's frame O): where it holds
+    the object once the object is turned by one of its symmetries (``object_symmetries``),
+    the same contacts on the same parts. Its surface, keypoints, hand frame and pose move
+    together (the pose's root turns about the root joint, as the hand model poses it)."""
+    import dataclasses
+
+    from handover.hand.rotations import axis_angle_to_matrix_np, matrix_to_axis_angle_np
+
+    X = np.asarray(X_O, float)
+    R, t = X[:3, :3], X[:3, 3]
+    f = hand.frame_O
+    frame = dataclasses.replace(f, center_m=R @ f.center_m + t, direction=R @ f.direction,
+                                palm_normal=R @ f.palm_normal, R=R @ f.R)
+    pose = hand.pose_O
+    root_joint = np.asarray(hand.keypoints_O_m[0], float) - pose.translation_m  # the shaped hand's, unposed
+    theta = np.array(pose.theta_rad, float)
+    theta[0] = matrix_to_axis_angle_np(R @ axis_angle_to_matrix_np(theta[0]))
+    pose = dataclasses.replace(pose, theta_rad=theta, translation_m=R @ (root_joint + pose.translation_m) + t - root_joint)
+    return dataclasses.replace(hand, pose_O=pose, vertices_O_m=hand.vertices_O_m @ R.T + t,
+                               keypoints_O_m=hand.keypoints_O_m @ R.T + t, frame_O=frame)

@@ -17,8 +17,9 @@ from pydrake.math import RotationMatrix
 
 from handover.grasping import grasp_kernel
 from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support, sample_antipodal_grasps
-from handover.grasping.matching import matching_transform, place_handover
+from handover.grasping.matching import matching_transform, place_handover, turned_imagined_hand
 from handover.grasping.selection import SelectionConfig, select_grasp
+from handover.objects.symmetry import object_symmetries
 from handover.planning.arm_model import ArmModel
 from handover.planning.trajectory import MotionLimits
 from handover.planning.pick import (
@@ -433,6 +434,9 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
                                **selection_kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
     """The imagined hands best first: the first for which a grasp is feasible is kept (the
     imagery proposes several configurations; the robot uses the first it can carry out).
+    After them, the same hands holding the object turned by each of its symmetries
+    (``object_symmetries``); for an S0 object with none feasible off its usage region,
+    all of these again with grasps on it allowed.
     Returns that result and hand, or the first hand's result when none has one; the
     timings add up every hand tried. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
@@ -441,13 +445,30 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     reach = reach_check(mounting, real_hand_vertices_W, forearm_W) if check_reach else None  # one for every hand
     t_reach = time.perf_counter() - t0
     total, first, tried = t_reach, None, 0
-    for imagined in hands:
-        result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
-                                       real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
-                                       check_reach=check_reach, reach=reach, **selection_kwargs)
-        total += result.timings_s.get("total_s", 0.0)
-        tried += 1
-        first = first or (result, imagined)
+    # Off the usage region first. An S0 object's usage region is where the receiver's hand
+    # goes, not a part the gripper must never touch (the benchmark's affordance check is
+    # for the S1 tools): when no grasp off it is feasible (a can's lid and foot hold none
+    # that survives the carry), the rest of it is tried, the hand-avoiding selection
+    # keeping the gripper clear of the hand.
+    passes = [selection_kwargs]
+    if selection_kwargs.get("avoid_usage_region", True) and object_model.object_set == "S0":
+        passes.append({**selection_kwargs, "avoid_usage_region": False})
+    # Then each hand as it holds the object turned by one of its symmetries (a can about
+    # its axis, a screwdriver half a turn about its shaft): the same hold, met by the
+    # table grasp from another side (a flat tool's grasp from above, say, that the turn in
+    # the hand would otherwise present from below).
+    hands = list(hands) + [turned_imagined_hand(h, X) for h in hands for X in object_symmetries(object_model)]
+    result = None
+    for kwargs in passes:
+        for imagined in hands:
+            result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
+                                           real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
+                                           check_reach=check_reach, reach=reach, **kwargs)
+            total += result.timings_s.get("total_s", 0.0)
+            tried += 1
+            first = first or (result, imagined)
+            if result.selection.feasible:
+                break
         if result.selection.feasible:
             break
     else:

@@ -90,3 +90,26 @@ def test_a_grasp_whose_approach_runs_the_gripper_into_the_object_is_found_on_its
         if checked == 3:
             break
     assert checked == 3
+
+
+def test_an_everyday_object_is_held_on_its_usage_region_only_when_nothing_off_it_is_feasible():
+    # A can's lid and foot (off its usage region, the body) hold no grasp that survives
+    # the carry; the selection then grips the body, away from the receiving hand.
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import object_pose_on_table
+    from handover.hand import sample_receiving_hand
+    from handover.imagery.prior import prior_imagined_hand
+    from handover.planning.handover_grasp import select_over_imagined_hands
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = "can"
+    X_WO = object_pose_on_table(scenario).GetAsMatrix4()
+    obj = load_object("can")
+    real = sample_receiving_hand(np.random.default_rng(34), side="right", beta=np.zeros(10))
+    forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
+    hands = [prior_imagined_hand(obj, "right", real.grasp_type)]
+    result, _ = select_over_imagined_hands(obj, hands, real.frame, FingerMounting.OUTWARD, X_WO,
+                                           real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=34)
+    assert result.selection.feasible, result.selection.reason
+    assert obj.part_usage[obj.part_labels(result.selection.grasp.contact_points_O_m)].any()  # on the body
+    assert result.selection.terms.clearance_to_hand_m >= 0.02
