@@ -19,7 +19,7 @@ _CANDIDATE_TURNS = ((0, 180.0), (1, 180.0), (2, 90.0), (2, 180.0), (2, 270.0))
 SURFACE_TOLERANCE_M = 0.0015  # the turned surface lies this close to the original (99th percentile)
 COM_TOLERANCE_M = 0.002
 USAGE_AGREEMENT = 0.99  # share of turned points whose usage label matches where they land
-_SURFACE_SAMPLES = 30000
+_SURFACE_SAMPLES = 80000
 _QUERY_SAMPLES = 1500
 
 
@@ -35,10 +35,20 @@ def _turn(axis: int, degrees: float, centre: np.ndarray) -> np.ndarray:
     return X
 
 
+def _surface_points(mesh, count: int) -> np.ndarray:
+    """``count`` points uniformly (area-weighted) on a mesh's surface, seeded."""
+    rng = np.random.default_rng(0)
+    triangles = np.asarray(mesh.triangles, float)
+    face = rng.choice(len(triangles), size=count, p=mesh.area_faces / mesh.area_faces.sum())
+    r1, r2 = np.sqrt(rng.random(count))[:, None], rng.random(count)[:, None]
+    t = triangles[face]
+    return (1.0 - r1) * t[:, 0] + r1 * (1.0 - r2) * t[:, 1] + r1 * r2 * t[:, 2]
+
+
 @functools.lru_cache(maxsize=None)
 def _symmetries(object_model) -> tuple[np.ndarray, ...]:
     # A dense sample of the surface to land on; a sparser labelled one to turn.
-    surface = cKDTree(np.asarray(object_model.mesh.sample(_SURFACE_SAMPLES, seed=0), float))
+    surface = cKDTree(_surface_points(object_model.mesh, _SURFACE_SAMPLES))
     cloud = object_model.sample_point_cloud(_QUERY_SAMPLES, 0)
     points, usage = cloud.points_O_m, np.asarray(cloud.usage_mask, bool)
     centre = np.asarray(object_model.mesh.bounds, float).mean(axis=0)
