@@ -18,9 +18,12 @@ R2 R1^T and R0 commute).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from handover.hand import frame_from_vectors
+from handover.hand.rotations import axis_angle_to_matrix_np, matrix_to_axis_angle_np
 from handover.types import HandFrame, HandoverPlacement
 
 
@@ -79,10 +82,6 @@ def turned_imagined_hand(hand, X_O: np.ndarray):
     the object once the object is turned by one of its symmetries (``object_symmetries``),
     the same contacts on the same parts. Its surface, keypoints, hand frame and pose move
     together (the pose's root turns about the root joint, as the hand model poses it)."""
-    import dataclasses
-
-    from handover.hand.rotations import axis_angle_to_matrix_np, matrix_to_axis_angle_np
-
     X = np.asarray(X_O, float)
     R, t = X[:3, :3], X[:3, 3]
     f = hand.frame_O

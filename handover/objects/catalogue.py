@@ -213,6 +213,18 @@ class ObjectModel:
         vertices = np.asarray(self.mesh.vertices, float)
         return vertices[:: max(1, len(vertices) // max_count)]
 
+    def sample_surface_points(self, n: int, rng: np.random.Generator | int | None = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` points uniformly (area-weighted) on the union mesh's surface, (n, 3), and
+        the mesh face each lies on, (n,); unlabelled, so cheap for dense samples."""
+        g = _as_rng(rng)
+        tri, _, cum = self._surface
+        f = np.searchsorted(cum, g.random(n) * cum[-1], side="right")
+        f = np.minimum(f, len(cum) - 1)
+        r1 = np.sqrt(g.random(n))[:, None]
+        r2 = g.random(n)[:, None]
+        t = tri[f]
+        return (1.0 - r1) * t[:, 0] + r1 * (1.0 - r2) * t[:, 1] + r1 * r2 * t[:, 2], f
+
     def sample_point_cloud(self, n_points: int, rng: np.random.Generator | int | None = 0) -> ObjectPointCloud:
         """``n_points`` points uniformly (area-weighted) on the union mesh's surface,
         with outward unit normals, part labels and the usage mask. ``rng``: a Generator,
@@ -221,15 +233,8 @@ class ObjectModel:
             raise ValueError(f"n_points must be a positive integer, got {n_points!r}")
         if n_points <= 0:
             raise ValueError(f"n_points must be a positive integer, got {n_points}")
-        n = int(n_points)
-        g = _as_rng(rng)
-        tri, normals, cum = self._surface
-        f = np.searchsorted(cum, g.random(n) * cum[-1], side="right")
-        f = np.minimum(f, len(cum) - 1)
-        r1 = np.sqrt(g.random(n))[:, None]
-        r2 = g.random(n)[:, None]
-        t = tri[f]
-        pts = (1.0 - r1) * t[:, 0] + r1 * (1.0 - r2) * t[:, 1] + r1 * r2 * t[:, 2]
+        pts, f = self.sample_surface_points(int(n_points), rng)
+        normals = self._surface[1]
         labels = self.part_labels(pts)
         return ObjectPointCloud(
             object_id=self.id,

@@ -456,19 +456,19 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     # Then each hand as it holds the object turned by one of its symmetries (a can about
     # its axis, a screwdriver half a turn about its shaft): the same hold, met by the
     # table grasp from another side (a flat tool's grasp from above, say, that the turn in
-    # the hand would otherwise present from below).
-    hands = list(hands) + [turned_imagined_hand(h, X) for h in hands for X in object_symmetries(object_model)]
-    result = None
-    for kwargs in passes:
-        for imagined in hands:
-            result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
-                                           real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
-                                           check_reach=check_reach, reach=reach, **kwargs)
-            total += result.timings_s.get("total_s", 0.0)
-            tried += 1
-            first = first or (result, imagined)
-            if result.selection.feasible:
-                break
+    # the hand would otherwise present from below). Made only when reached.
+    def candidates():
+        for kwargs in passes:
+            yield from ((kwargs, h) for h in hands)
+            yield from ((kwargs, turned_imagined_hand(h, X)) for h in hands for X in object_symmetries(object_model))
+
+    for kwargs, imagined in candidates():
+        result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
+                                       real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
+                                       check_reach=check_reach, reach=reach, **kwargs)
+        total += result.timings_s.get("total_s", 0.0)
+        tried += 1
+        first = first or (result, imagined)
         if result.selection.feasible:
             break
     else:
