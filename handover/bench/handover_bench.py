@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import sys
 import time
 import traceback
@@ -68,6 +69,10 @@ class EpisodeRecord:
     task: str = ""
     receiver_grasp_type: str = ""
     mounting: str = ""  # the 2FG7 finger mounting used (the scenario's "auto" resolved)
+    # A held failure's kind: how the receiver's hold went after the release
+    # (``ReceiverHoldTrace.how_lost``), or what ended the wait before one (the sequencer's
+    # reason up to its first colon: "protective stop", "the receiver did not take ...").
+    held_how: str = ""
     stages: dict = field(default_factory=dict)
     times_s: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
@@ -274,6 +279,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.failure, rec.reason = "held", f"{NOT_HOLDING} {HOLD_CHECK_S:.0f} s after the release: {receiver_held.how_lost()}"
     else:
         rec.success = True
+    if rec.failure == "held":
+        rec.held_how = receiver_held.how_lost() if status.stage == Stage.DONE else status.reason.split(":")[0]
 
 
 @dataclass
@@ -312,16 +319,19 @@ class ReceiverHoldTrace:
 
 
 def held_breakdown(records: list[dict]) -> dict[str, int]:
-    """The held failures by how the hold was lost (``ReceiverHoldTrace.how_lost``)."""
+    """The held failures by kind (``EpisodeRecord.held_how``)."""
     out: dict[str, int] = {}
     for r in records:
         if r.get("failure") == "held":
-            reason = r["reason"]
-            # "not holding ... after the release: <how>"; or the episode ended before a
-            # release ("did not take the object within 6 s", "protective stop: 119 N ...").
-            why = reason.split(": ", 1)[1] if reason.startswith(NOT_HOLDING) and ": " in reason else reason.split(":")[0]
+            why = r.get("held_how") or _held_how_from_reason(r["reason"])
             out[why] = out.get(why, 0) + 1
     return out
+
+
+def _held_how_from_reason(reason: str) -> str:
+    """``held_how`` for records written before it existed: "not holding ... after the
+    release: <how>", or the sequencer's reason up to its first colon."""
+    return reason.split(": ", 1)[1] if reason.startswith(NOT_HOLDING) and ": " in reason else reason.split(":")[0]
 
 
 def receiving_point_W(hand) -> np.ndarray:
@@ -408,6 +418,36 @@ def _worker(args):
     return run_episode(object_id, hand, seed, ablation, imaginer=make_imaginer(imagery)).as_dict()
 
 
+def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % at z = 1.96): with a hundred
+    episodes a rate is known to about ±7 points, which is what a difference between two
+    runs has to exceed to mean anything. (nan, nan) without episodes."""
+    if episodes <= 0:
+        return float("nan"), float("nan")
+    p, n = successes / episodes, episodes
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def paired_comparison(reference: list[dict], other: list[dict]) -> dict:
+    """Two runs over the same episodes (object, hand, seed), such as an ablation against
+    the full system: how many episodes only the reference handed over (``lost``), how
+    many only the other (``gained``), and the exact two-sided McNemar p-value of that
+    split (the chance of one at least this uneven if neither run were better). Episodes
+    in only one of the runs are left out, and counted (``unpaired``)."""
+    key = lambda r: (r["object_id"], r["hand"], int(r["seed"]))  # noqa: E731
+    ref = {key(r): bool(r["success"]) for r in reference}
+    oth = {key(r): bool(r["success"]) for r in other}
+    common = ref.keys() & oth.keys()
+    lost = sum(1 for k in common if ref[k] and not oth[k])
+    gained = sum(1 for k in common if oth[k] and not ref[k])
+    n = lost + gained
+    tail = sum(math.comb(n, k) for k in range(min(lost, gained) + 1)) / 2.0**n if n else 1.0
+    return {"episodes": len(common), "lost": lost, "gained": gained, "mcnemar_p": min(1.0, 2.0 * tail),
+            "unpaired": len(ref.keys() ^ oth.keys())}
+
+
 def summarise(records: list[dict]) -> dict:
     """Per object and overall: success rate and median times; failures by check."""
     out: dict = {"per_object": {}, "failures": {}}
@@ -432,7 +472,9 @@ def summarise(records: list[dict]) -> dict:
         rows = [r for r in records if r["object_id"] in ids]
         if rows:
             out[f"{subset}_success_rate"] = float(np.mean([r["success"] for r in rows]))
+            out[f"{subset}_success_ci95"] = list(wilson_interval(sum(bool(r["success"]) for r in rows), len(rows)))
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
+    out["success_ci95"] = list(wilson_interval(sum(bool(r["success"]) for r in records), len(records)))
     out["held_failures"] = held_breakdown(records)
     for k in ("imagination", "planning", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
@@ -514,20 +556,28 @@ def main_bench(argv=None) -> int:
     for ablation in ablations:
         summary[ablation] = summarise([r for r in records if r["ablation"] == ablation])
     base = summary.get("none", {}).get("success_rate")
+    full = [r for r in records if r["ablation"] == "none"]
     for ablation in ablations:
         if ablation != "none" and base is not None:
             summary[ablation]["drop_vs_full"] = base - summary[ablation]["success_rate"]
+            summary[ablation]["paired_vs_full"] = paired_comparison(full, [r for r in records if r["ablation"] == ablation])
     if a.json_out:
         with open(a.json_out, "w") as f:
             json.dump({"summary": summary, "episodes": records}, f, indent=1, default=str)
     for ablation in ablations:
         s = summary[ablation]
-        print(f"{ablation}: success {s['success_rate'] * 100:.0f}% (S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
+        lo, hi = s["success_ci95"]
+        print(f"{ablation}: success {s['success_rate'] * 100:.0f}% ({lo * 100:.0f}-{hi * 100:.0f}% at 95%; "
+              f"S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
               f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
               f"planning {s['median_planning_s']:.2f} s ({s['median_planning_per_trajectory_s']:.2f} s per trajectory over "
               f"{s['planning_trajectories']}), execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
               f"simulation at {s['median_real_time_factor']:.2f}x real time; "
               f"failures {s['failures']}")
+        if "paired_vs_full" in s:
+            c = s["paired_vs_full"]
+            print(f"  against the full system on the same {c['episodes']} episodes: {c['lost']} lost, {c['gained']} gained "
+                  f"(McNemar p = {c['mcnemar_p']:.2g})")
         for why, n in s["held_failures"].items():
             print(f"  held, {n}: {why}")
     return 0

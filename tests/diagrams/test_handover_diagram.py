@@ -3,6 +3,7 @@ hardware's ports, and a short seeded benchmark subset whose every episode ends w
 classified record."""
 
 import json
+import math
 
 import pytest
 
@@ -113,6 +114,30 @@ def test_a_request_understood_as_another_object_is_an_intent_failure_whatever_fo
     assert another_object_asked_for(HandoverStatus(stage=Stage.FAILED, failed_stage=Stage.INTENT), "bottle") == ""
 
 
+def test_success_rates_come_with_their_interval_and_ablations_with_a_paired_count():
+    from handover.bench.handover_bench import paired_comparison, wilson_interval
+
+    lo, hi = wilson_interval(5, 10)
+    assert abs(lo - 0.2366) < 1e-3 and abs(hi - 0.7634) < 1e-3
+    assert wilson_interval(0, 10)[0] == 0.0 and abs(wilson_interval(0, 10)[1] - 0.2775) < 1e-3
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+
+    def rec(obj, seed, ok):
+        return {"object_id": obj, "hand": "left", "seed": seed, "success": ok}
+
+    full = [rec("can", s, s < 10) for s in range(20)] + [rec("cup", 99, True)]
+    ablated = [rec("can", s, s == 0 or s == 15) for s in range(20)]
+    c = paired_comparison(full, ablated)
+    # Of the same 20 episodes: 9 that only the full system handed over, 1 only the ablation;
+    # the exact McNemar p-value of 9 against 1 is 2 * 11/1024.
+    assert (c["episodes"], c["lost"], c["gained"], c["unpaired"]) == (20, 9, 1, 1)
+    assert abs(c["mcnemar_p"] - 22 / 1024) < 1e-12
+    assert paired_comparison(full, full)["mcnemar_p"] == 1.0
+    records = [dict(r, failure="" if r["success"] else "held", reason="", times_s={}, ablation="none") for r in full]
+    summary = summarise(records)
+    assert summary["success_ci95"][0] < summary["success_rate"] < summary["success_ci95"][1]
+
+
 def test_a_held_failure_says_whether_the_receiver_never_gripped_or_lost_the_object_and_when():
     from handover.bench.handover_bench import ReceiverHoldTrace, held_breakdown
     from handover.types import Stage
@@ -131,11 +156,16 @@ def test_a_held_failure_says_whether_the_receiver_never_gripped_or_lost_the_obje
     assert "as the arm withdrew" in withdrawing.how_lost()
     assert withdrawing.as_checks() == {"receiver_held_before_release": True, "receiver_holding_at_release": True,
                                        "receiver_holding_at_retreat": True}
-    records = [{"failure": "held", "reason": f"the receiver was not holding the object 1 s after the release: {t.how_lost()}"}
-               for t in (never, never, opening)]
-    records += [{"failure": "held", "reason": "protective stop: 119 N of external force on the flange (limit 80 N)"},
+    records = [{"failure": "held", "reason": "the receiver was not holding the object 1 s after the release: ...",
+                "held_how": t.how_lost()} for t in (never, never, opening)]
+    records += [{"failure": "held", "reason": "protective stop: 119 N of external force on the flange (limit 80 N)",
+                 "held_how": "protective stop"},
                 {"failure": "reach", "reason": "the object arrived 11 cm from the receiving point"}]
     assert held_breakdown(records) == {never.how_lost(): 2, opening.how_lost(): 1, "protective stop": 1}
+    # Records written before ``held_how`` existed: their reason says it.
+    older = [{"failure": "held", "reason": f"the receiver was not holding the object 1 s after the release: {withdrawing.how_lost()}"},
+             {"failure": "held", "reason": "the receiver did not take the object within 6 s"}]
+    assert held_breakdown(older) == {withdrawing.how_lost(): 1, "the receiver did not take the object within 6 s": 1}
 
 
 def test_bench_refuses_unknown_objects_and_ablations(capsys):
