@@ -266,6 +266,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.failure, rec.reason = "stability", f"the object crept {creep[0] * 100:.1f} cm ({creep[1]:.0f} deg) in the gripper during the carry{then}"
     elif failed:
         rec.failure, rec.reason = stage_failure, status.reason
+        if stage_failure == "held":  # the wait ended before a release
+            rec.held_how = _held_how_from_reason(status.reason)
     elif status.stage != Stage.DONE:
         rec.failure, rec.reason = "timeout", f"the episode did not finish in {MAX_EPISODE_S:.0f} s of simulation (at {status.stage.value})"
     elif arrival_distance is None or arrival_distance > REACH_TOLERANCE_M:
@@ -276,11 +278,10 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     elif touched_receiver:
         rec.failure, rec.reason = "safe", "the robot touched the receiver's hand or forearm"
     elif not holding:
-        rec.failure, rec.reason = "held", f"{NOT_HOLDING} {HOLD_CHECK_S:.0f} s after the release: {receiver_held.how_lost()}"
+        rec.held_how = receiver_held.how_lost()
+        rec.failure, rec.reason = "held", f"{NOT_HOLDING} {HOLD_CHECK_S:.0f} s after the release: {rec.held_how}"
     else:
         rec.success = True
-    if rec.failure == "held":
-        rec.held_how = receiver_held.how_lost() if status.stage == Stage.DONE else status.reason.split(":")[0]
 
 
 @dataclass
@@ -329,8 +330,9 @@ def held_breakdown(records: list[dict]) -> dict[str, int]:
 
 
 def _held_how_from_reason(reason: str) -> str:
-    """``held_how`` for records written before it existed: "not holding ... after the
-    release: <how>", or the sequencer's reason up to its first colon."""
+    """``held_how`` from a held failure's reason (records written before it existed keep
+    only that): "not holding ... after the release: <how>", or the sequencer's reason up
+    to its first colon ("protective stop", "the receiver did not take ...")."""
     return reason.split(": ", 1)[1] if reason.startswith(NOT_HOLDING) and ": " in reason else reason.split(":")[0]
 
 
@@ -419,15 +421,22 @@ def _worker(args):
 
 
 def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of a success rate (95 % at z = 1.96): with a hundred
-    episodes a rate is known to about ±7 points, which is what a difference between two
-    runs has to exceed to mean anything. (nan, nan) without episodes."""
+    """The Wilson score interval of a success rate (95 % at z = 1.96). Its half-width
+    depends on the rate: at a hundred episodes about ±7 points near 15 % or 85 %, ±10 near
+    50 %. Two runs over the same episodes (an ablation and the full system) are compared
+    episode by episode instead (``paired_comparison``), which tells smaller differences
+    apart. (nan, nan) without episodes."""
     if episodes <= 0:
         return float("nan"), float("nan")
     p, n = successes / episodes, episodes
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # Exact at the ends (the float sum lands a hair inside them).
+    return (0.0 if successes <= 0 else max(0.0, centre - half)), (1.0 if successes >= episodes else min(1.0, centre + half))
+
+
+def _success_ci(rows: list[dict]) -> list[float]:
+    return list(wilson_interval(sum(bool(r["success"]) for r in rows), len(rows)))
 
 
 def paired_comparison(reference: list[dict], other: list[dict]) -> dict:
@@ -435,21 +444,32 @@ def paired_comparison(reference: list[dict], other: list[dict]) -> dict:
     the full system: how many episodes only the reference handed over (``lost``), how
     many only the other (``gained``), and the exact two-sided McNemar p-value of that
     split (the chance of one at least this uneven if neither run were better). Episodes
-    in only one of the runs are left out, and counted (``unpaired``)."""
-    key = lambda r: (r["object_id"], r["hand"], int(r["seed"]))  # noqa: E731
-    ref = {key(r): bool(r["success"]) for r in reference}
-    oth = {key(r): bool(r["success"]) for r in other}
+    in only one of the runs are left out, and counted (``unpaired``). An episode twice in
+    one run (two runs' records joined) is an error: which of its results counts?"""
+
+    def by_episode(records: list[dict]) -> dict:
+        out = {}
+        for r in records:
+            k = (r["object_id"], r["hand"], int(r["seed"]))
+            if k in out:
+                raise ValueError(f"episode {k} is in one run twice: compare runs whose records hold each episode once")
+            out[k] = bool(r["success"])
+        return out
+
+    ref, oth = by_episode(reference), by_episode(other)
     common = ref.keys() & oth.keys()
     lost = sum(1 for k in common if ref[k] and not oth[k])
     gained = sum(1 for k in common if oth[k] and not ref[k])
     n = lost + gained
-    tail = sum(math.comb(n, k) for k in range(min(lost, gained) + 1)) / 2.0**n if n else 1.0
-    return {"episodes": len(common), "lost": lost, "gained": gained, "mcnemar_p": min(1.0, 2.0 * tail),
+    # Integer arithmetic: exact, and no float overflow past a thousand discordant episodes.
+    tail = sum(math.comb(n, k) for k in range(min(lost, gained) + 1))
+    return {"episodes": len(common), "lost": lost, "gained": gained, "mcnemar_p": min(1.0, 2 * tail / 2**n) if n else 1.0,
             "unpaired": len(ref.keys() ^ oth.keys())}
 
 
 def summarise(records: list[dict]) -> dict:
-    """Per object and overall: success rate and median times; failures by check."""
+    """Per object and overall: success rate and median times; failures by check; the
+    overall, S0 and S1 rates with their 95 % intervals (``wilson_interval``)."""
     out: dict = {"per_object": {}, "failures": {}}
     by_object: dict[str, list[dict]] = {}
     for r in records:
@@ -472,9 +492,9 @@ def summarise(records: list[dict]) -> dict:
         rows = [r for r in records if r["object_id"] in ids]
         if rows:
             out[f"{subset}_success_rate"] = float(np.mean([r["success"] for r in rows]))
-            out[f"{subset}_success_ci95"] = list(wilson_interval(sum(bool(r["success"]) for r in rows), len(rows)))
+            out[f"{subset}_success_ci95"] = _success_ci(rows)
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
-    out["success_ci95"] = list(wilson_interval(sum(bool(r["success"]) for r in records), len(records)))
+    out["success_ci95"] = _success_ci(records)
     out["held_failures"] = held_breakdown(records)
     for k in ("imagination", "planning", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)

@@ -120,7 +120,7 @@ def test_success_rates_come_with_their_interval_and_ablations_with_a_paired_coun
     lo, hi = wilson_interval(5, 10)
     assert abs(lo - 0.2366) < 1e-3 and abs(hi - 0.7634) < 1e-3
     assert wilson_interval(0, 10)[0] == 0.0 and abs(wilson_interval(0, 10)[1] - 0.2775) < 1e-3
-    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    assert all(math.isnan(v) for v in wilson_interval(0, 0)) and wilson_interval(10, 10)[1] == 1.0
 
     def rec(obj, seed, ok):
         return {"object_id": obj, "hand": "left", "seed": seed, "success": ok}
@@ -133,6 +133,12 @@ def test_success_rates_come_with_their_interval_and_ablations_with_a_paired_coun
     assert (c["episodes"], c["lost"], c["gained"], c["unpaired"]) == (20, 9, 1, 1)
     assert abs(c["mcnemar_p"] - 22 / 1024) < 1e-12
     assert paired_comparison(full, full)["mcnemar_p"] == 1.0
+    # Large runs stay exact (no float overflow past a thousand discordant episodes).
+    big_ref = [rec("can", s, s < 600) for s in range(1100)]
+    big = paired_comparison(big_ref, [rec("can", s, s >= 600) for s in range(1100)])
+    assert (big["lost"], big["gained"]) == (600, 500) and 0.0 < big["mcnemar_p"] < 0.01
+    with pytest.raises(ValueError, match="twice"):
+        paired_comparison(full + full[:1], ablated)
     records = [dict(r, failure="" if r["success"] else "held", reason="", times_s={}, ablation="none") for r in full]
     summary = summarise(records)
     assert summary["success_ci95"][0] < summary["success_rate"] < summary["success_ci95"][1]
