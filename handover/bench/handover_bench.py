@@ -507,6 +507,22 @@ def summarise(records: list[dict]) -> dict:
     return out
 
 
+def summarise_by_ablation(records: list[dict], ablations: list[str] | None = None) -> dict[str, dict]:
+    """``summarise`` of each ablation's records (``ablations`` in that order; default those
+    the records hold); with the full system ("none") among them, each other one also has
+    its ``drop_vs_full`` and its ``paired_vs_full`` (``paired_comparison``)."""
+    if ablations is None:
+        ablations = list(dict.fromkeys(r["ablation"] for r in records))
+    runs = {ablation: [r for r in records if r["ablation"] == ablation] for ablation in ablations}
+    out = {ablation: summarise(rows) for ablation, rows in runs.items()}
+    if "none" in out:
+        for ablation in ablations:
+            if ablation != "none":
+                out[ablation]["drop_vs_full"] = out["none"]["success_rate"] - out[ablation]["success_rate"]
+                out[ablation]["paired_vs_full"] = paired_comparison(runs["none"], runs[ablation])
+    return out
+
+
 def real_time_factors(records: list[dict]) -> list[float]:
     """Each record's ``real_time_factor``, over the episodes whose arm moved: one that ends
     at the grasp selection simulates a fraction of a second, against the fixed cost of
@@ -572,15 +588,7 @@ def main_bench(argv=None) -> int:
     else:
         for j in jobs:
             progress(_worker(j))
-    summary = {"config": vars(a), "wall_s": time.perf_counter() - t0}
-    for ablation in ablations:
-        summary[ablation] = summarise([r for r in records if r["ablation"] == ablation])
-    base = summary.get("none", {}).get("success_rate")
-    full = [r for r in records if r["ablation"] == "none"]
-    for ablation in ablations:
-        if ablation != "none" and base is not None:
-            summary[ablation]["drop_vs_full"] = base - summary[ablation]["success_rate"]
-            summary[ablation]["paired_vs_full"] = paired_comparison(full, [r for r in records if r["ablation"] == ablation])
+    summary = {"config": vars(a), "wall_s": time.perf_counter() - t0, **summarise_by_ablation(records, ablations)}
     if a.json_out:
         with open(a.json_out, "w") as f:
             json.dump({"summary": summary, "episodes": records}, f, indent=1, default=str)
