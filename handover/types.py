@@ -204,6 +204,26 @@ class GraspObjectiveTerms:
     clearance_to_hand_m: float
 
 
+class Failure(str, enum.Enum):
+    """What ended a failed handover, as the stage that failed knows it (``reason`` says it
+    in words). The benchmark's first-failed check follows from it, and from whether the
+    robot touched the person, without reading the words."""
+
+    NO_HAND_SEEN = "no_hand_seen"
+    REQUEST_NOT_A_TASK = "request_not_a_task"
+    IMAGINATION_FAILED = "imagination_failed"
+    NO_SELECTION_INPUT = "no_selection_input"  # no hand seen, or none imagined, to select a grasp against
+    NO_GRASP_HOLDS = "no_grasp_holds"  # no grasp fits, or those that fit would twist or slide out of the grip
+    GRASP_NEAR_HAND = "grasp_near_hand"  # no grasp keeps clear of the receiving hand
+    GRASP_OUT_OF_REACH = "grasp_out_of_reach"  # no grasp that holds can be reached at the pick and the handover
+    NO_TRAJECTORY = "no_trajectory"
+    PROTECTIVE_STOP = "protective_stop"  # too much external force on the flange
+    OFF_TRAJECTORY = "off_trajectory"  # the arm fell far behind its command: it hit something
+    SLIPPED = "slipped"  # the object left the gripper before the hand
+    NO_FORCE_READING = "no_force_reading"  # the receiver's grip cannot be sensed
+    NOT_TAKEN = "not_taken"  # the receiver never took the object
+
+
 @dataclass(frozen=True)
 class GraspSelection(SharedValue):
     """The selected grasp for a handover, or why there is none."""
@@ -213,6 +233,7 @@ class GraspSelection(SharedValue):
     terms: GraspObjectiveTerms | None = None
     num_candidates: int = 0
     reason: str = ""  # when infeasible: what ruled every candidate out (width, clearance, reach)
+    failure: Failure | None = None  # when infeasible: which of those it was
     rejected: dict = field(default_factory=dict)
     q_handover_rad: np.ndarray | None = None  # UR5e joints at the handover pose, when checked
     q_pick_rad: np.ndarray | None = None  # UR5e joints at the table pick, when checked
@@ -354,6 +375,7 @@ class HandoverStatus(SharedValue):
     stage: Stage = Stage.LISTENING
     failed_stage: Stage | None = None
     reason: str = ""
+    failure: Failure | None = None
     stage_times_s: dict = field(default_factory=dict)
     compute_s: dict = field(default_factory=dict)
     task: str = ""

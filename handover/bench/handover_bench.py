@@ -44,13 +44,12 @@ from handover.imagery.imagine import make_imaginer
 from handover.multibody import instance_collision_geometries
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
 from handover.planning.handover_motion import TRAJECTORIES
-from handover.types import Hand, Stage
+from handover.types import Failure, Hand, Stage
 
 ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
 RECEIVING_POINT_OFFSET_M = 0.12
 REACH_TOLERANCE_M = 0.10
 HOLD_CHECK_S = 1.0
-LIFTED_AFTER_CLOSE_S = 0.5  # the grip has settled and the object is off the table
 MAX_GRIP_CREEP_M = 0.02  # more than this in the gripper between the lift and the hand: the grasp did not hold
 MAX_EPISODE_S = 30.0
 NOT_HOLDING = "the receiver was not holding the object"
@@ -66,6 +65,9 @@ class EpisodeRecord:
     success: bool = False
     failure: str = ""  # the first check failed (stability, plan, reach, affordance, safe, held, or a stage)
     reason: str = ""
+    # What the stage that failed ran into (``types.Failure``'s value; "" where no stage
+    # failed, though a check after the run may have).
+    stage_failure: str = ""
     task: str = ""
     receiver_grasp_type: str = ""
     mounting: str = ""  # the 2FG7 finger mounting used (the scenario's "auto" resolved)
@@ -197,7 +199,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         # on arrival at the hand (the carry's whole turn and travel).
         if status.stage == Stage.DELIVERING and t_lifted is None:
             plan = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context)).plan
-            t_lifted = status.stage_times_s[Stage.DELIVERING.value] + plan.t_close_end_s + LIFTED_AFTER_CLOSE_S
+            t_lifted = status.stage_times_s[Stage.DELIVERING.value] + lifted_at_s(plan)
         if t_lifted is not None and X_GO_lifted is None and context.get_time() >= t_lifted:
             X_GO_lifted = _object_in_gripper(tcp, body, plant_context)
         if X_GO_lifted is not None and creep is None and (status.stage != Stage.DELIVERING or status.finished):
@@ -224,6 +226,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             f.write(meshcat.StaticHtml())
 
     rec.task = status.task
+    rec.stage_failure = status.failure.value if status.failure else ""
     rec.stages = dict(status.stage_times_s)
     compute = dict(status.compute_s)
     t_motion = status.stage_times_s.get(Stage.DELIVERING.value)
@@ -282,6 +285,15 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.failure, rec.reason = "held", f"{NOT_HOLDING} {HOLD_CHECK_S:.0f} s after the release: {rec.held_how}"
     else:
         rec.success = True
+
+
+def lifted_at_s(plan) -> float:
+    """When, into the delivery, the object is off the table with the grip settled: the
+    end of the plan's lift (the creep in the grip is measured from there to the hand)."""
+    lift = next((end for name, _, end in plan.delivery_spans if name == "lift"), None)
+    if lift is None:
+        raise ValueError(f"the delivery plan has no 'lift' segment (its segments: {[n for n, _, _ in plan.delivery_spans]})")
+    return float(lift)
 
 
 @dataclass
@@ -353,30 +365,29 @@ def another_object_asked_for(status, object_id: str) -> str:
     return f"the request was taken to ask for the {status.object_id}, not the {object_id}{then}"
 
 
+# The benchmark's check each stage failure fails first (the R2HandoverSim order).
+CHECK_OF_FAILURE = {
+    Failure.NO_GRASP_HOLDS: "stability", Failure.SLIPPED: "stability",
+    Failure.GRASP_NEAR_HAND: "safe",  # no grasp keeps 2 cm from the hand: it would touch the person
+    Failure.GRASP_OUT_OF_REACH: "reach",
+    Failure.NO_TRAJECTORY: "plan",
+    Failure.NOT_TAKEN: "held", Failure.NO_FORCE_READING: "held",  # the receiver never took the object
+}
+
+
 def _failure_class(status, touched_receiver: bool) -> str:
-    """The check a failed episode failed first, from the stage it failed at and why."""
+    """The check a failed episode failed first, from what it failed of (``status.failure``),
+    where, and whether the robot touched the person."""
     failed_stage = status.failed_stage.value if status.failed_stage else ""
-    reason = status.reason
-    if failed_stage == Stage.SELECTING.value and ("width" in reason or "fits" in reason or "stability" in reason or "twist" in reason):
-        return "stability"
-    if failed_stage == Stage.DELIVERING.value and "slipped" in reason:
-        return "stability"
-    if "protective stop" in reason:
+    if status.failure in (Failure.PROTECTIVE_STOP, Failure.OFF_TRAJECTORY):
         if touched_receiver:
             return "safe"  # the robot pressed on the person
         # Pressed on something else: at the pick, its path ran into the object or the
         # table; waiting, the receiver pushed or pulled the object too hard.
         return "held" if failed_stage == Stage.WAITING_FOR_GRIP.value else "plan"
-    if failed_stage == Stage.DELIVERING.value:
-        return "safe" if touched_receiver else "plan"  # the arm ran into something
-    if failed_stage == Stage.PLANNING.value:
-        return "plan"
-    if failed_stage == Stage.SELECTING.value:
-        # No grasp keeps 2 cm from the hand: it would touch the person.
-        return "reach" if "reach" in reason else "safe" if "clears the hand" in reason else "selection"
-    if failed_stage == Stage.WAITING_FOR_GRIP.value:
-        return "held"  # the receiver never took the object
-    return failed_stage or "failed"
+    if status.failure in CHECK_OF_FAILURE:
+        return CHECK_OF_FAILURE[status.failure]
+    return "selection" if failed_stage == Stage.SELECTING.value else failed_stage or "failed"
 
 
 def _object_in_gripper(tcp_frame, body, plant_context) -> np.ndarray:

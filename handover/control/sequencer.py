@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from handover.planning.pick import GRAVITY_M_S2
-from handover.types import FINAL_APPROACH_SEGMENT, HandoverStatus, Stage
+from handover.types import FINAL_APPROACH_SEGMENT, Failure, HandoverStatus, Stage
 
 
 @dataclass(frozen=True)
@@ -213,18 +213,18 @@ class HandoverSequence:
         """The fingers closed to their stop: nothing is between them."""
         return x.gripper_width_m < self.closed_width_m + self.cfg.empty_grip_margin_m
 
-    def _fail(self, t: float, reason: str) -> None:
+    def _fail(self, t: float, reason: str, failure: Failure | None) -> None:
         failed = self.status.stage
         if self.m.plan is not None and failed == Stage.WAITING_FOR_GRIP:
             # At the handover pose with the object: take it back along the planned
             # retreat, gripper closed.
             self.m.failed_after_pick = True
-            self.status = replace(self.status, failed_stage=failed, reason=reason)
+            self.status = replace(self.status, failed_stage=failed, reason=reason, failure=failure)
             self._enter(Stage.RETREATING, t)
             return
         if failed == Stage.DELIVERING:
             self.out.hold(self._q_now)  # stop where it is
-        self.status = replace(self.status, failed_stage=failed, reason=reason)
+        self.status = replace(self.status, failed_stage=failed, reason=reason, failure=failure)
         self._enter(Stage.FAILED, t)
 
     def _compute(self, name: str, seconds: float) -> None:
@@ -286,14 +286,15 @@ class HandoverSequence:
                     o.perception_request = self._next_request()
                     m.perception_tries += 1
                 else:
-                    self._fail(t, f"no receiving hand seen after {m.perception_tries} looks ({obs.reason or 'no observation'})")
+                    self._fail(t, f"no receiving hand seen after {m.perception_tries} looks ({obs.reason or 'no observation'})",
+                               Failure.NO_HAND_SEEN)
         elif s == Stage.INTENT:
             if x.intent_answered == o.intent_request:
                 r = x.intent
                 self._compute("intent", r.latency_s)
                 if not r.ok:
                     why = r.clarify or "the request was not understood"
-                    self._fail(t, f"the request is not a task the robot can do: {why}")
+                    self._fail(t, f"the request is not a task the robot can do: {why}", Failure.REQUEST_NOT_A_TASK)
                 else:
                     self.status = replace(self.status, task=r.task, object_id=r.object_id)
                     o.imagination_request = self._next_request()
@@ -303,7 +304,7 @@ class HandoverSequence:
                 r = x.imagination
                 self._compute("imagination", r.timings_s.get("total", 0.0))
                 if not r.ok:
-                    self._fail(t, f"imagination: {r.reason}")
+                    self._fail(t, f"imagination: {r.reason}", Failure.IMAGINATION_FAILED)
                 else:
                     o.selection_request = self._next_request()
                     self._enter(Stage.SELECTING, t)
@@ -312,7 +313,7 @@ class HandoverSequence:
                 r = x.selection
                 self._compute("selection", r.timings_s.get("total_s", 0.0))
                 if not r.feasible:
-                    self._fail(t, r.reason or "no feasible grasp")
+                    self._fail(t, r.reason or "no feasible grasp", r.failure)
                 else:
                     o.planning_request = self._next_request()
                     self._enter(Stage.PLANNING, t)
@@ -321,7 +322,7 @@ class HandoverSequence:
                 r = x.motion
                 self._compute("planning", r.planning_s)
                 if not r.ok:
-                    self._fail(t, f"no collision-free trajectory ({r.segment}: {r.reason})")
+                    self._fail(t, f"no collision-free trajectory ({r.segment}: {r.reason})", Failure.NO_TRAJECTORY)
                 else:
                     m.plan = r.plan
                     m.approach_span = next(((a, b) for name, a, b in r.plan.delivery_spans if name == FINAL_APPROACH_SEGMENT), None)
@@ -330,7 +331,7 @@ class HandoverSequence:
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(force)) \
                 and np.linalg.norm(external := self._external_force(force, self._holding_object(s, t))) > self.cfg.max_flange_force_n:
             o.hold(x.q)  # stop where it is, gripper as it is
-            self.status = replace(self.status, failed_stage=s,
+            self.status = replace(self.status, failed_stage=s, failure=Failure.PROTECTIVE_STOP,
                                   reason=f"protective stop: {np.linalg.norm(external):.0f} N of external force on the flange "
                                          f"(limit {self.cfg.max_flange_force_n:.0f} N)")
             self._enter(Stage.FAILED, t)
@@ -339,12 +340,14 @@ class HandoverSequence:
             plan = m.plan
             error = float(np.max(np.abs(np.asarray(x.q) - o.q_command))) if tau > 0 else 0.0
             if error > self.cfg.max_tracking_error_rad:
-                self._fail(t, f"the arm is {error:.2f} rad off its trajectory (a collision or a fault); stopped")
+                self._fail(t, f"the arm is {error:.2f} rad off its trajectory (a collision or a fault); stopped",
+                           Failure.OFF_TRAJECTORY)
                 return o
             o.follow(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
             if tau > plan.t_close_end_s + 0.2 and self._gripper_empty(x):
-                self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped")
+                self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped",
+                           Failure.SLIPPED)
                 return o
             if self._stopped_by_the_hand(tau, x.wrench) or tau >= plan.delivery_s:
                 m.wrench_samples, m.wrench_base = [], None
@@ -353,7 +356,8 @@ class HandoverSequence:
             tau = t - m.t_stage
             w = np.asarray(x.wrench, float)[:3]
             if not np.all(np.isfinite(w)):
-                self._fail(t, "the flange force reading is not available, so the receiver's grip cannot be sensed")
+                self._fail(t, "the flange force reading is not available, so the receiver's grip cannot be sensed",
+                           Failure.NO_FORCE_READING)
             elif self._gripper_empty(x):
                 # The fingers closed on nothing: the object has left the gripper (drawn out
                 # by the receiver, or dropped). Nothing is left to hand over: open, retreat.
@@ -392,7 +396,7 @@ class HandoverSequence:
                 else:
                     m.t_grip_start = None
                 if self.status.stage == Stage.WAITING_FOR_GRIP and tau > self.cfg.grip_timeout_s:
-                    self._fail(t, f"the receiver did not take the object within {self.cfg.grip_timeout_s:.0f} s")
+                    self._fail(t, f"the receiver did not take the object within {self.cfg.grip_timeout_s:.0f} s", Failure.NOT_TAKEN)
         elif s == Stage.RELEASING:
             o.gripper_width_m = self.open_width_m
             if m.width_at_release is None:

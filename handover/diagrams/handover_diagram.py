@@ -52,11 +52,31 @@ def perception_config(scenario: Scenario):
     return dataclasses.replace(base, segmentation=seg)
 
 
+def check_timing(motion_config, sequencer_config) -> None:
+    """The plan's pause before the hand must hold the sequencer's load-at-rest window, and
+    the settling before it: the reference the receiver's taking and the hand's push are
+    measured against is read there, and a window reaching back into the carry would hold
+    its inertia (a false touch, or a load the receiver seems to take)."""
+    settle_s = motion_config.settle_before_hand_s
+    window_s = sequencer_config.touch_baseline_s
+    if not settle_s > window_s:
+        raise ValueError(f"HandoverMotionConfig.settle_before_hand_s ({settle_s} s) must exceed "
+                         f"SequencerConfig.touch_baseline_s ({window_s} s): the load at rest is read in that pause")
+
+
 def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = False, intent_backend=None,
                         imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 4,
-                        selection=None, avoid_usage_region: bool = True):
+                        selection=None, avoid_usage_region: bool = True, motion_config=None, sequencer_config=None):
     """The end-to-end handover Diagram for ``scenario``. ``intent_backend`` defaults to the
-    embedded (offline) one, ``imaginer`` to the shipped diffusion model."""
+    embedded (offline) one, ``imaginer`` to the shipped diffusion model. ``motion_config``
+    (``HandoverMotionConfig``) and ``sequencer_config`` (``SequencerConfig``) default to
+    the shipped ones; they are checked against each other (``check_timing``)."""
+    from handover.control.sequencer import SequencerConfig
+    from handover.planning.handover_motion import HandoverMotionConfig
+
+    motion_config = motion_config or HandoverMotionConfig()
+    sequencer_config = sequencer_config or SequencerConfig()
+    check_timing(motion_config, sequencer_config)
     if intent_backend is None:
         from handover.intent.backend import make_backend
 
@@ -76,8 +96,9 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
         avoid_usage_region=avoid_usage_region))
     matching = builder.AddNamedSystem("matching", HandMatchingSystem())
     planner = builder.AddNamedSystem("motion_planning", MotionPlanningSystem(
-        scenario.mounting, q_start, table_size_m=scenario.table.size_m, table_center_xy_m=scenario.table.center_xy_m))
-    sequencer = builder.AddNamedSystem("sequencer", SequencerSystem(scenario.mounting, q_start))
+        scenario.mounting, q_start, table_size_m=scenario.table.size_m, table_center_xy_m=scenario.table.center_xy_m,
+        config=motion_config))
+    sequencer = builder.AddNamedSystem("sequencer", SequencerSystem(scenario.mounting, q_start, config=sequencer_config))
     if hardware:
         X_WO = builder.AddNamedSystem("object_pose_on_table", ConstantValueSource(AbstractValue.Make(object_pose_on_table(scenario))))
     else:  # where the object has settled (see systems.sim_object_pose)

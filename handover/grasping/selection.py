@@ -26,7 +26,7 @@ import numpy as np
 
 from handover.grasping import grasp_kernel
 from handover.grasping.antipodal import GripperGeometry
-from handover.types import GraspCandidate, GraspObjectiveTerms, GraspSelection, ImaginedHand
+from handover.types import Failure, GraspCandidate, GraspObjectiveTerms, GraspSelection, ImaginedHand
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,8 @@ def select_grasp(
     rejected = dict(rejected_before or {})
     if not candidates:
         why = ", ".join(f"{r} ({n})" for r, n in sorted(rejected.items(), key=lambda kv: -kv[1])[:3]) or "no candidates"
-        return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected)
+        return GraspSelection(False, reason=f"no feasible grasp: no grasp fits the object (width): {why}", rejected=rejected,
+                              failure=Failure.NO_GRASP_HOLDS)
     terms = objective_terms(candidates, hand, object_size_m, config)
     clearance = np.full(len(candidates), np.nan)  # judged lazily, below
 
@@ -150,7 +151,7 @@ def select_grasp(
         note_close()
         best = float(np.max(clearance))
         return GraspSelection(
-            False, num_candidates=len(candidates), rejected=rejected,
+            False, num_candidates=len(candidates), rejected=rejected, failure=Failure.GRASP_NEAR_HAND,
             reason=f"no feasible grasp: none clears the hand by {config.min_clearance_m * 100:.0f} cm "
             f"(best clearance {best * 100:.1f} cm)",
             timings_s={"objective_s": t_objective},
@@ -161,6 +162,7 @@ def select_grasp(
                               timings_s={"objective_s": t_objective})
     t1 = time.perf_counter()
     reasons: dict[str, int] = {}
+    unstable = False  # a grasp failed for not holding, not for reach
     checked = 0
     for i in itertools.islice(itertools.chain([first], clear), config.max_feasibility_checks):
         checked += 1
@@ -173,11 +175,13 @@ def select_grasp(
                 timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
             )
         reasons[why] = reasons.get(why, 0) + 1
+        unstable |= (extras or {}).get("failure") == Failure.NO_GRASP_HOLDS
     note_close()
     rejected.update(reasons)
     why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
     return GraspSelection(
         False, num_candidates=len(candidates), rejected=rejected,
+        failure=Failure.NO_GRASP_HOLDS if unstable else Failure.GRASP_OUT_OF_REACH,
         reason=f"no feasible grasp: the {checked} best grasps clear of the hand fail (reach): {why}",
         timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
     )

@@ -35,7 +35,7 @@ MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the ta
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 MIN_CARRY_TORQUE_MARGIN = 1.5  # along the carry, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
-from handover.types import FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
+from handover.types import Failure, FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
 
 
 @dataclass(frozen=True)
@@ -364,7 +364,7 @@ def select_handover_grasp(
             margin = gravity_torque_margin(g, H, com, object_model.mass_kg, force)
             capped = gravity_torque_margins([g], H, com, object_model.mass_kg, force, CARRY_PATCH_RADIUS_CAP_M)[0]
             if margin < MIN_TORQUE_MARGIN or capped < MIN_CARRY_TORQUE_MARGIN:
-                return False, "would twist out of the grip at the handover pose (stability)", {}
+                return False, "would twist out of the grip at the handover pose (stability)", {"failure": Failure.NO_GRASP_HOLDS}
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
             # Closed-form IK on the seed's arm branch, a few milliseconds a check (the
@@ -407,11 +407,13 @@ def select_handover_grasp(
         # ones that could be picked would not hold (stability).
         geometric = why_not.get(UNPICKABLE, 0)
         if geometric >= len(candidates):
+            failure = Failure.GRASP_OUT_OF_REACH
             why = f"none of the {len(candidates)} grasps that fit can pick the object from the table (reach)"
         else:
+            failure = Failure.NO_GRASP_HOLDS
             why = (f"of the {len(candidates)} grasps that fit, {len(candidates) - geometric} can pick the object from the "
                    "table but would twist, creep or slide out of the grip when lifted or carried (stability)")
-        result = GraspSelection(False, num_candidates=0, rejected=rejected, reason=f"no feasible grasp: {why}")
+        result = GraspSelection(False, num_candidates=0, rejected=rejected, reason=f"no feasible grasp: {why}", failure=failure)
     else:
         result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1

@@ -13,7 +13,7 @@ from handover.grasping.selection import SelectionConfig
 from handover.objects import load_object
 from handover.planning.handover_grasp import observed_hand_obstacles, prepare_grasp_stage, select_over_imagined_hands
 from handover.systems.requests import RequestGate
-from handover.types import FingerMounting, GraspSelection, HandObservation, ImaginedHand
+from handover.types import Failure, FingerMounting, GraspSelection, HandObservation, ImaginedHand
 
 
 class GraspSelectionSystem(LeafSystem):
@@ -61,12 +61,14 @@ class GraspSelectionSystem(LeafSystem):
     def _update(self, context, state, seq):
         real: HandObservation = self._real.Eval(context)
         if not real.found or real.frame is None:
-            result = GraspSelection(False, reason=f"no feasible grasp: no receiving hand seen ({real.reason or 'no observation'})")
+            result = GraspSelection(False, reason=f"no feasible grasp: no receiving hand seen ({real.reason or 'no observation'})",
+                                    failure=Failure.NO_SELECTION_INPUT)
         else:
             obj = load_object(self._object_id.Eval(context))
             hands = self._hands(context)
             if not hands:
-                result = GraspSelection(False, reason="no feasible grasp: no imagined hand to select against")
+                result = GraspSelection(False, reason="no feasible grasp: no imagined hand to select against",
+                                        failure=Failure.NO_SELECTION_INPUT)
             else:
                 hand_surface, forearm = observed_hand_obstacles(real)
                 found, used = select_over_imagined_hands(

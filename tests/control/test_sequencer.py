@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.control.sequencer import HandoverSequence, SequencerInputs
-from handover.types import HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
+from handover.types import Failure, HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
 
 Q0 = np.zeros(6)
 Q1 = np.full(6, 0.2)
@@ -73,6 +73,7 @@ def test_a_receiver_that_never_grips_gets_the_object_taken_back():
     seq, widths = _run(Script(weight_taken_at=None))
     assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.WAITING_FOR_GRIP
     assert "did not take" in seq.status.reason and not seq.status.released
+    assert seq.status.failure == Failure.NOT_TAKEN
     # The gripper never opened after closing on the object.
     after_close = [w for t, s, w in widths if s in (Stage.WAITING_FOR_GRIP, Stage.RETREATING)]
     assert max(after_close) < 0.002
@@ -81,13 +82,14 @@ def test_a_receiver_that_never_grips_gets_the_object_taken_back():
 def test_a_perception_dropout_fails_before_the_robot_moves():
     seq, widths = _run(Script(found=False))
     assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.PERCEIVING
-    assert "no receiving hand seen after 3 looks" in seq.status.reason
+    assert "no receiving hand seen after 3 looks" in seq.status.reason and seq.status.failure == Failure.NO_HAND_SEEN
     assert np.allclose(seq.out.q_command, Q0)
 
 
 def test_an_ambiguous_request_fails_at_the_intent_with_the_question():
     seq, _ = _run(Script(intent_ok=False))
     assert seq.status.failed_stage == Stage.INTENT and "Which object?" in seq.status.reason
+    assert seq.status.failure == Failure.REQUEST_NOT_A_TASK
     assert np.allclose(seq.out.q_command, Q0)
 
 
@@ -102,6 +104,7 @@ def test_a_force_beyond_the_limit_is_a_protective_stop():
     seq, _ = _run(Pushing(weight_taken_at=3.0))
     assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.DELIVERING
     assert "protective stop" in seq.status.reason and not seq.status.released
+    assert seq.status.failure == Failure.PROTECTIVE_STOP
 
 
 class _ReceiverAtWork(Script):
@@ -171,6 +174,7 @@ def test_the_protective_stop_counts_only_external_force_not_the_tools_own_load()
 def test_an_empty_gripper_stops_the_delivery():
     seq, _ = _run(Script(width=0.0005))
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
+    assert seq.status.failure == Failure.SLIPPED
     seq, _ = _run(Script(width=0.001))  # at the stop: nothing between the fingers
     assert seq.status.failed_stage == Stage.DELIVERING and "slipped" in seq.status.reason
 

@@ -86,20 +86,33 @@ def test_a_seeded_benchmark_episode_ends_with_a_complete_classified_record():
     assert d["utterance"] and d["stages"].get("listening") == 0.0
     if not d["success"]:
         assert d["reason"], "every failure says why"
+    # The knife has no grasp that holds (test_selection): the selection says so in a code.
+    assert d["failure"] == "stability" and d["stage_failure"] == "no_grasp_holds", d
     s = summarise([d])
     assert set(s["per_object"]) == {"knife"} and 0.0 <= s["success_rate"] <= 1.0
 
 
 def test_a_protective_stop_is_a_safety_failure_only_where_the_robot_touched_the_person():
     from handover.bench.handover_bench import _failure_class
-    from handover.types import HandoverStatus, Stage
+    from handover.types import Failure, HandoverStatus, Stage
 
-    def stop(stage):
-        return HandoverStatus(stage=Stage.FAILED, failed_stage=stage, reason="protective stop: 95 N of external force on the flange")
+    def failed(stage, failure, reason="protective stop: 95 N of external force on the flange"):
+        return HandoverStatus(stage=Stage.FAILED, failed_stage=stage, failure=failure, reason=reason)
 
-    assert _failure_class(stop(Stage.DELIVERING), touched_receiver=True) == "safe"
-    assert _failure_class(stop(Stage.DELIVERING), touched_receiver=False) == "plan"  # its path ran into the object
-    assert _failure_class(stop(Stage.WAITING_FOR_GRIP), touched_receiver=False) == "held"  # the receiver pulled too hard
+    stop = Failure.PROTECTIVE_STOP
+    assert _failure_class(failed(Stage.DELIVERING, stop), touched_receiver=True) == "safe"
+    assert _failure_class(failed(Stage.DELIVERING, stop), touched_receiver=False) == "plan"  # its path ran into the object
+    assert _failure_class(failed(Stage.WAITING_FOR_GRIP, stop), touched_receiver=False) == "held"  # the receiver pulled too hard
+    # The class follows what failed, not the words: a reason that mentions reach or
+    # stability does not make a grasp that keeps too close to the hand anything but unsafe.
+    assert _failure_class(failed(Stage.SELECTING, Failure.GRASP_NEAR_HAND, "no grasp fits within reach (stability)"),
+                          touched_receiver=False) == "safe"
+    assert _failure_class(failed(Stage.SELECTING, Failure.NO_GRASP_HOLDS, ""), touched_receiver=False) == "stability"
+    assert _failure_class(failed(Stage.SELECTING, Failure.GRASP_OUT_OF_REACH, ""), touched_receiver=False) == "reach"
+    assert _failure_class(failed(Stage.DELIVERING, Failure.SLIPPED, ""), touched_receiver=True) == "stability"
+    assert _failure_class(failed(Stage.DELIVERING, Failure.OFF_TRAJECTORY, ""), touched_receiver=True) == "safe"
+    assert _failure_class(failed(Stage.SELECTING, Failure.NO_SELECTION_INPUT, ""), touched_receiver=False) == "selection"
+    assert _failure_class(failed(Stage.PERCEIVING, Failure.NO_HAND_SEEN, ""), touched_receiver=False) == "perceiving"
 
 
 def test_a_request_understood_as_another_object_is_an_intent_failure_whatever_followed():
@@ -172,6 +185,30 @@ def test_a_held_failure_says_whether_the_receiver_never_gripped_or_lost_the_obje
     older = [{"failure": "held", "reason": f"the receiver was not holding the object 1 s after the release: {withdrawing.how_lost()}"},
              {"failure": "held", "reason": "the receiver did not take the object within 6 s"}]
     assert held_breakdown(older) == {withdrawing.how_lost(): 1, "the receiver did not take the object within 6 s": 1}
+
+
+def test_a_pause_before_the_hand_too_short_for_the_load_at_rest_is_refused():
+    from handover.control.sequencer import SequencerConfig
+    from handover.diagrams.handover_diagram import check_timing
+    from handover.planning.handover_motion import HandoverMotionConfig
+
+    check_timing(HandoverMotionConfig(), SequencerConfig())  # the shipped pair
+    with pytest.raises(ValueError, match="settle_before_hand_s .* must exceed SequencerConfig.touch_baseline_s"):
+        MakeHandoverDiagram(load_scenario(scenario_path("handover")), imaginer=PriorImaginer(),
+                            motion_config=HandoverMotionConfig(settle_before_hand_s=0.1),
+                            sequencer_config=SequencerConfig(touch_baseline_s=0.15))
+
+
+def test_the_creep_in_the_grip_is_measured_from_the_end_of_the_planned_lift():
+    from types import SimpleNamespace
+
+    from handover.bench.handover_bench import lifted_at_s
+
+    plan = SimpleNamespace(delivery_spans=[("to the pre-grasp", 0.0, 1.2), ("close", 1.5, 1.8), ("lift", 1.8, 2.35),
+                                           ("carry to the person", 2.35, 4.0)])
+    assert lifted_at_s(plan) == 2.35
+    with pytest.raises(ValueError, match="no 'lift' segment"):
+        lifted_at_s(SimpleNamespace(delivery_spans=[("close", 1.5, 1.8)]))
 
 
 def test_bench_refuses_unknown_objects_and_ablations(capsys):

@@ -9,6 +9,7 @@ from handover.grasping.selection import SelectionConfig, gripper_hand_clearance,
 from handover.hand import sample_receiving_hand
 from handover.imagery.prior import prior_imagined_hand
 from handover.objects import load_object
+from handover.types import Failure
 from handover.planning.handover_grasp import _robot_with_object, approach_clearance_m, select_handover_grasp
 from handover.types import FingerMounting, GraspCandidate
 
@@ -45,7 +46,7 @@ def test_hand_clearance_is_measured_to_every_hand_vertex():
     clearance = gripper_hand_clearance([on_hand], hand.vertices_O_m, GripperGeometry.for_mounting("inward"))
     assert clearance[0] < 0.0  # the gripper sits in the hand
     result = select_grasp([on_hand], hand, GripperGeometry.for_mounting("inward"), 0.2)
-    assert not result.feasible and "clears the hand" in result.reason
+    assert not result.feasible and "clears the hand" in result.reason and result.failure == Failure.GRASP_NEAR_HAND
 
 
 @pytest.mark.parametrize("object_id", ["screwdriver", "pincer", "hammer", "eyeglasses", "toothbrush"])
@@ -89,7 +90,7 @@ def test_grasps_whose_approach_would_run_into_the_object_are_passed_over_with_th
     assert second.feasible and not np.allclose(second.grasp.X_OG, first.grasp.X_OG)
     monkeypatch.setattr(handover_grasp, "approach_clearance_m", lambda arm, X_pick, q_pick: -0.002)
     none = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
-    assert not none.feasible and "run into the object" in none.reason
+    assert not none.feasible and "run into the object" in none.reason and none.failure == Failure.GRASP_OUT_OF_REACH
 
 
 def test_a_knife_lying_flat_is_not_held_by_its_blade_s_edges():
@@ -99,7 +100,7 @@ def test_a_knife_lying_flat_is_not_held_by_its_blade_s_edges():
     imagined = prior_imagined_hand(obj, "right")
     real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
     sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
-    assert not sel.feasible
+    assert not sel.feasible and sel.failure == Failure.NO_GRASP_HOLDS
     assert sel.rejected.get("contacts on an edge too thin to press on squarely", 0) >= 10
 
 
@@ -110,6 +111,7 @@ def test_no_fitting_grasp_says_width():
     result = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, check_reach=False)
     assert not result.selection.feasible
     assert "no feasible grasp" in result.selection.reason and "width" in result.selection.reason
+    assert result.selection.failure == Failure.NO_GRASP_HOLDS
 
 
 def test_a_hand_no_grasp_can_clear_says_clearance():
