@@ -45,16 +45,26 @@ def digit_of_joint(hand_joint: int) -> str:
 
 
 def settle_on_contact(
-    targets: np.ndarray, q_now: np.ndarray, touching_digits: set[str], frozen: np.ndarray, squeeze_rad: float = 0.12
+    targets: np.ndarray, q_now: np.ndarray, touching_segments: set[int], frozen: np.ndarray, squeeze_rad: float = 0.12
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A person's fingers stop where they meet the object and press on: once a digit
-    touches, its flexion targets freeze a little past where the joints are now (closing
-    on, fingers torque-limited towards full flexion push a held object out of the palm).
-    Abduction keeps its target: a finger pushed sideways by the contact springs back."""
+    """A person's fingers wrap around what they close on: a flexion joint stops where the
+    object blocks it, once the segment it moves or one beyond it on the finger touches,
+    and presses on a little past where it is now (closing on, fingers torque-limited
+    towards full flexion push a held object out of the palm). The joints beyond a
+    touching segment keep closing until their own segments meet the object, so a handle
+    met by the proximal phalanx is wrapped by the middle and distal ones, not left
+    against one straight finger. ``touching_segments``: the hand joints (1..15) whose
+    segment (the link that joint moves) touches the object. Abduction keeps its target: a
+    finger pushed sideways by the contact springs back."""
+    from handover.hand.skeleton import DIGIT_JOINTS
+
     frozen = np.array(frozen, float)
     for k, j in enumerate(receiver_joints()):
-        if np.isnan(frozen[k]) and digit_of_joint(j.hand_joint) in touching_digits:
-            frozen[k] = q_now[k] + squeeze_rad if j.dof == 0 else targets[k]
+        if j.dof != 0 or not np.isnan(frozen[k]):
+            continue
+        chain = DIGIT_JOINTS[digit_of_joint(j.hand_joint)]
+        if any(s in touching_segments for s in chain[chain.index(j.hand_joint):]):
+            frozen[k] = q_now[k] + squeeze_rad
     return np.where(np.isnan(frozen), targets, frozen), frozen
 
 

@@ -42,6 +42,11 @@ class SequencerConfig:
     # or pulls sideways this hard: fingers closing on the object push it by 5-12 N
     # sideways before they hold it; a person taking it draws it 1-2 cm against the arm.
     pull_force_n: float = 15.0
+    # A load taken while the hand pushes the object back along the approach by more than
+    # this (beyond the weight it bears) is the hand meeting the object, or the arm stopped
+    # on it, not a grip: a fingertip pressing on the object from below relieves the load
+    # the flange carries as a grip does, and letting go then drops it.
+    push_tolerance_n: float = 4.0
     pull_max_press_n: float = 1.0  # the reading's noise at rest: more than this down is a push
     # Opening before the retreat: the fingers clear the object by this much a side, or the
     # gripper is fully open, or this long has passed (the retreat drags pads that still
@@ -387,7 +392,12 @@ class HandoverSequence:
                 change = w - m.wrench_base
                 pulled = (np.linalg.norm(change[:2]) >= max(self.cfg.pull_force_n, weight)
                           and change[2] >= -self.cfg.pull_max_press_n)
-                taken = change[2] >= threshold or pulled
+                # A push back along the approach beyond the weight it bears is the hand
+                # meeting the object (or the arm stopped by it), not a grip taking it.
+                z_G = np.asarray(m.plan.X_WG_handover, float)[:3, 2]
+                excess = change - np.array([0.0, 0.0, min(max(change[2], 0.0), weight)])
+                pushed = float(-excess @ z_G) > self.cfg.push_tolerance_n
+                taken = (change[2] >= threshold and not pushed) or pulled
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

@@ -250,7 +250,7 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive, forearm_id):
     from pydrake.systems.primitives import ConstantValueSource
 
-    from handover.control.receiver import ReceiverGrip, closed_joint_positions, digit_of_joint, opened_joint_positions
+    from handover.control.receiver import ReceiverGrip, closed_joint_positions, opened_joint_positions
     from handover.hand import get_hand_model
     from handover.hand.rotations import axis_angle_to_matrix_np
     from handover.hand.skeleton import JOINT_NAMES
@@ -258,14 +258,16 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     from handover.objects import load_object
     from handover.systems.sim_receiver import SimulatedReceiverController
 
-    hand_geometries, palm_geometries, digit_of = [], [], {}
+    hand_geometries, palm_geometries, segment_of = [], [], {}
     for body_index in plant.GetBodyIndices(instance):
         body = plant.get_body(body_index)
         name = body.name()
-        digit = "palm" if name == "palm" else digit_of_joint(JOINT_NAMES.index(name[len("seg_"):])) if name.startswith("seg_") and not name.endswith("_flexed") else ""
+        # The hand joint that moves this segment (0: the palm; None: the tiny link between
+        # a joint's flexion and abduction, which has no geometry).
+        segment = 0 if name == "palm" else JOINT_NAMES.index(name[len("seg_"):]) if name.startswith("seg_") and not name.endswith("_flexed") else None
         for g in plant.GetCollisionGeometriesForBody(body):
             hand_geometries.append(g)
-            digit_of[g] = digit
+            segment_of[g] = segment
             if name == "palm":
                 palm_geometries.append(g)
     # The palm and the forearm it sits on are one person: they do not push on each other.
@@ -294,7 +296,7 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
                                                            arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
                                                            palm_normal_W=hand.frame.palm_normal,
                                                            finger_position_indices=finger_positions, palm_points_P=palm_P,
-                                                           geometry_digits=digit_of)
+                                                           geometry_segments=segment_of)
     )
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))

@@ -23,6 +23,7 @@ from handover.control.receiver import (
     OBJECT_STILL_M_S,
     ReceiverGrip,
     arm_offset,
+    digit_of_joint,
     finger_targets,
     gap_to_object,
     hold_offset,
@@ -57,7 +58,7 @@ class SimulatedReceiverController(LeafSystem):
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
                  open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.08,
-                 geometry_digits: dict | None = None, reach_out_after_s: float = 0.5):
+                 geometry_segments: dict | None = None, reach_out_after_s: float = 0.5):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
@@ -71,7 +72,8 @@ class SimulatedReceiverController(LeafSystem):
         object palm first when the palm is within ``palm_meet_reach_m`` of it (a power grip
         closes the fingers against the palm: fingers alone push a handle out once the
         gripper lets go).
-        ``geometry_digits``: hand geometry -> the digit it belongs to ("palm" for the palm).
+        ``geometry_segments``: hand geometry -> the hand joint (1..15) whose segment it is
+        on, 0 for the palm (the hold needs to know the digit, the wrap the segment).
         ``reach_out_after_s``: an object held still beyond ``reach_m`` but within
         ``open_reach_m`` for this long is reached for (the hand meets it, then closes)."""
         super().__init__()
@@ -86,7 +88,7 @@ class SimulatedReceiverController(LeafSystem):
         self._hand = set(hand_geometries)
         self._palm = set(palm_geometries)
         self._object = set(object_geometries)
-        self._digit_of = dict(geometry_digits or {})
+        self._segment_of = dict(geometry_segments or {})
         n = len(grip.q_receive)
         self._n = n
         self._m = arm_joints
@@ -118,14 +120,16 @@ class SimulatedReceiverController(LeafSystem):
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().CopyToVector()
         t = context.get_time()
-        touching, digits, palm = False, set(), False
+        touching, segments, palm = False, set(), False
         for pair in self._query.Eval(context).ComputePointPairPenetration():
             a, b = pair.id_A, pair.id_B
             hand_id = a if a in self._hand and b in self._object else b if b in self._hand and a in self._object else None
             if hand_id is None:
                 continue
             touching = True
-            digits.add(self._digit_of.get(hand_id, ""))
+            segment = self._segment_of.get(hand_id)
+            if segment:
+                segments.add(segment)
             palm |= hand_id in self._palm
         waiting = x[TOUCHED_AT] < 0
         still = waiting and self._object_still(context)
@@ -150,6 +154,7 @@ class SimulatedReceiverController(LeafSystem):
             palm_gap = None if self._palm_P is None else self._gap_to_object(
                 context, False, self._palm_meet_reach_m, hand_points_P=self._palm_P)
             x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
+        digits = {digit_of_joint(s) for s in segments}
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object
@@ -160,7 +165,7 @@ class SimulatedReceiverController(LeafSystem):
         if x[TOUCHED_AT] >= 0:  # gripping: fingers that meet the object stop there and press
             q_now = self._hand_state.Eval(context)[self._fingers]
             targets = self._grip.target(t, _time(x, TOUCHED_AT), _time(x, OPENED_AT))
-            _, x[self._frozen] = settle_on_contact(targets, q_now, digits, x[self._frozen])
+            _, x[self._frozen] = settle_on_contact(targets, q_now, segments, x[self._frozen])
         discrete_state.get_mutable_vector().SetFromVector(x)
 
     def touched_at_s(self, context) -> float | None:

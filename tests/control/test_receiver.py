@@ -48,14 +48,34 @@ def test_a_touching_finger_stops_where_it_is_and_presses_but_its_abduction_sprin
     joints = receiver_joints()
     targets = np.full(len(joints), 1.2)
     q_now = np.full(len(joints), 0.5)  # abduction pushed aside by the contact too
-    _, frozen = settle_on_contact(targets, q_now, {"index"}, np.full(len(joints), np.nan), squeeze_rad=0.1)
+    # The index fingertip (the segment hand joint 3, the DIP, moves) touches.
+    _, frozen = settle_on_contact(targets, q_now, {3}, np.full(len(joints), np.nan), squeeze_rad=0.1)
     for k, j in enumerate(joints):
-        if digit_of_joint(j.hand_joint) != "index":
+        if digit_of_joint(j.hand_joint) != "index" or j.dof == 1:
             assert np.isnan(frozen[k])
-        elif j.dof == 0:
-            assert np.isclose(frozen[k], 0.6)
         else:
-            assert np.isclose(frozen[k], 1.2)
+            assert np.isclose(frozen[k], 0.6)
+
+
+def test_a_finger_met_by_its_proximal_segment_wraps_the_rest_of_the_way():
+    from handover.control.receiver import settle_on_contact
+    from handover.modelgen.receiver_hand import receiver_joints
+
+    joints = receiver_joints()
+    targets = np.full(len(joints), 1.2)
+    q_now = np.full(len(joints), 0.5)
+    flex = {j.hand_joint: k for k, j in enumerate(joints) if j.dof == 0}
+    # A handle against the index's proximal phalanx (moved by the MCP, hand joint 1):
+    # the MCP stops, the PIP and DIP close on.
+    commanded, frozen = settle_on_contact(targets, q_now, {1}, np.full(len(joints), np.nan), squeeze_rad=0.1)
+    assert np.isclose(commanded[flex[1]], 0.6)
+    assert np.isnan(frozen[flex[2]]) and np.isnan(frozen[flex[3]])
+    assert np.isclose(commanded[flex[2]], 1.2) and np.isclose(commanded[flex[3]], 1.2)
+    # Then the middle phalanx meets it: the PIP stops too, where it has got to.
+    q_now[flex[2]] = 0.9
+    commanded, frozen = settle_on_contact(targets, q_now, {1, 2}, frozen, squeeze_rad=0.1)
+    assert np.isclose(commanded[flex[1]], 0.6) and np.isclose(commanded[flex[2]], 1.0)
+    assert np.isnan(frozen[flex[3]])
 
 
 def test_a_hold_needs_opposition_not_fingertips_in_a_row():

@@ -19,8 +19,10 @@ def _plan():
     line = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q0, Q1]))
     back = PiecewisePolynomial.FirstOrderHold([0.0, 0.4, 1.0], np.column_stack([Q1, 0.6 * Q1, Q0]))
     spans = [("to pre-grasp", 0.0, 0.3), ("close", 0.3, 0.5), ("settle before the hand", 0.5, 0.6), ("approach the hand", 0.6, 1.0)]
+    X_WG = np.eye(4)
+    X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # in along +x, z_G
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
-                           t_close_start_s=0.3, t_close_end_s=0.5)
+                           t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG)
 
 
 class Script:
@@ -131,6 +133,17 @@ def test_the_load_taken_is_judged_against_the_load_at_rest_before_the_hand():
     seq, _ = _run(_ReceiverAtWork([0.0, 0.0, 5.5]))
     assert seq.status.stage == Stage.DONE and seq.status.released
     assert seq.status.stage_times_s["releasing"] - seq.status.stage_times_s["waiting_for_grip"] < 1.0
+
+
+def test_a_hand_pushing_the_object_back_along_the_approach_has_not_taken_it():
+    # The hand bears the weight but shoves the object back at the gripper by 10 N: it is
+    # meeting the object (or stopped the arm), not holding it. Letting go would drop it.
+    seq, _ = _run(_ReceiverAtWork([-10.0, 0.0, 5.9]))
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    assert seq.status.failure == Failure.NOT_TAKEN
+    # Pressing on lightly while it takes the weight (a hold) is a take.
+    seq, _ = _run(_ReceiverAtWork([-2.0, 0.0, 5.9]))
+    assert seq.status.stage == Stage.DONE and seq.status.released
 
 
 def test_fingers_pushing_the_object_sideways_and_down_are_not_a_pull():
