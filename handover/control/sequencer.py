@@ -22,6 +22,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
+from handover.modelgen.ur5e import dh_forward_kinematics
 from handover.planning.pick import GRAVITY_M_S2
 from handover.types import FINAL_APPROACH_SEGMENT, Failure, HandoverStatus, Stage
 
@@ -65,6 +67,15 @@ class SequencerConfig:
     # before the motion, and the carried object's weight once it is gripped, are not
     # external); below ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
     max_flange_force_n: float = 80.0
+    # That limit holds within ``person_zone_radius_m`` of where the gripper meets the hand
+    # (and all through the wait for the grip); farther off, as a UR's safety configuration
+    # keeps its reduced limits to a zone around people, the limit is the e-Series' normal
+    # mode factory default (150 N, UR e-Series user manual). Closing on a curved or
+    # bevelled part of an object on the table wedges it into the table by the slope's share
+    # of the grip force: 85-110 N on a can's lid, a controller's grips and a glasses frame
+    # in the simulation, the gripper's own squeeze against the table, not a collision.
+    max_flange_force_away_n: float = 150.0
+    person_zone_radius_m: float = 0.40  # the 0.3 m reduced-speed zone, and the hand's and object's extent
     tare_smoothing: float = 0.1  # the tool's load at rest, averaged: this share of each new reading
     # The last approach into the hand is guarded: when the hand pushes back (the flange
     # force departs this far from the carried load at rest) the arm stops there and waits
@@ -206,6 +217,18 @@ class HandoverSequence:
             force = force - np.array([0.0, 0.0, -GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))])
         return force
 
+    def _force_limit_n(self, stage: Stage, q) -> float:
+        """The protective stop's force limit where the arm is: ``max_flange_force_n`` near
+        the person (the TCP within ``person_zone_radius_m`` of its pose at the handover, or
+        waiting for the grip), ``max_flange_force_away_n`` elsewhere."""
+        plan = self.m.plan
+        if stage != Stage.DELIVERING or plan is None or getattr(plan, "X_WG_handover", None) is None:
+            return self.cfg.max_flange_force_n
+        X_W_tool0 = dh_forward_kinematics(np.asarray(q, float))
+        p_tcp = X_W_tool0[:3, 3] + X_W_tool0[:3, 2] * TCP_OFFSET_M
+        near = np.linalg.norm(p_tcp - np.asarray(plan.X_WG_handover, float)[:3, 3]) <= self.cfg.person_zone_radius_m
+        return self.cfg.max_flange_force_n if near else self.cfg.max_flange_force_away_n
+
     def _holding_object(self, stage: Stage, t: float) -> bool:
         """Whether the gripper has closed on the object (its weight then hangs on the flange;
         counted from the close to the release, so the external force errs high, by up to
@@ -334,11 +357,12 @@ class HandoverSequence:
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(force)) \
-                and np.linalg.norm(external := self._external_force(force, self._holding_object(s, t))) > self.cfg.max_flange_force_n:
+                and np.linalg.norm(external := self._external_force(force, self._holding_object(s, t))) > (
+                    limit := self._force_limit_n(s, x.q)):
             o.hold(x.q)  # stop where it is, gripper as it is
             self.status = replace(self.status, failed_stage=s, failure=Failure.PROTECTIVE_STOP,
                                   reason=f"protective stop: {np.linalg.norm(external):.0f} N of external force on the flange "
-                                         f"(limit {self.cfg.max_flange_force_n:.0f} N)")
+                                         f"(limit {limit:.0f} N)")
             self._enter(Stage.FAILED, t)
         elif s == Stage.DELIVERING:
             tau = t - m.t_stage

@@ -13,14 +13,24 @@ Q0 = np.zeros(6)
 Q1 = np.full(6, 0.2)
 
 
+def _tcp(q):
+    from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
+    from handover.modelgen.ur5e import dh_forward_kinematics
+
+    X = dh_forward_kinematics(q)
+    return X[:3, 3] + X[:3, 2] * TCP_OFFSET_M
+
+
 def _plan():
     """Q0 -> Q1 in a second, the last 0.4 s the approach into the hand; the retreat is that
     approach reversed (back to 0.6 Q1), then home, as the planner makes it."""
     line = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q0, Q1]))
     back = PiecewisePolynomial.FirstOrderHold([0.0, 0.4, 1.0], np.column_stack([Q1, 0.6 * Q1, Q0]))
     spans = [("to pre-grasp", 0.0, 0.3), ("close", 0.3, 0.5), ("settle before the hand", 0.5, 0.6), ("approach the hand", 0.6, 1.0)]
+    # The handover pose is where the delivery ends (the TCP at Q1), the gripper going in along +x.
     X_WG = np.eye(4)
-    X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # in along +x, z_G
+    X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    X_WG[:3, 3] = _tcp(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
                            t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG)
 
@@ -28,8 +38,9 @@ def _plan():
 class Script:
     """Answers every request at once, like stages that take one tick."""
 
-    def __init__(self, found=True, intent_ok=True, weight_taken_at=None, width=0.02):
+    def __init__(self, found=True, intent_ok=True, weight_taken_at=None, width=0.02, plan=None):
         self.found, self.intent_ok, self.weight_taken_at, self.width = found, intent_ok, weight_taken_at, width
+        self.plan = plan if plan is not None else _plan()
 
     def inputs(self, seq: HandoverSequence, t: float, q) -> SequencerInputs:
         o = seq.out
@@ -44,7 +55,7 @@ class Script:
             intent_answered=o.intent_request, intent=intent,
             imagination_answered=o.imagination_request, imagination=Imagination(True, intent.task, timings_s={"total": 0.05}),
             selection_answered=o.selection_request, selection=GraspSelection(True, timings_s={"total_s": 0.02}),
-            planning_answered=o.planning_request, motion=MotionPlanResult(True, _plan(), planning_s=0.3),
+            planning_answered=o.planning_request, motion=MotionPlanResult(True, self.plan, planning_s=0.3),
             q=q, v=np.zeros(6), wrench=np.array([0.0, 0.0, load, 0, 0, 0]), gripper_width_m=self.width,
         )
 
@@ -107,6 +118,36 @@ def test_a_force_beyond_the_limit_is_a_protective_stop():
     assert seq.status.stage == Stage.FAILED and seq.status.failed_stage == Stage.DELIVERING
     assert "protective stop" in seq.status.reason and not seq.status.released
     assert seq.status.failure == Failure.PROTECTIVE_STOP
+
+
+def test_away_from_the_person_the_force_limit_is_the_arms_normal_one():
+    from handover.control.sequencer import SequencerConfig
+
+    class SqueezingOnTheTable(Script):
+        """The close wedges the object into the table: the flange reads ``push_n`` up."""
+
+        def __init__(self, push_n, **kw):
+            super().__init__(**kw)
+            self.push_n = push_n
+
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            if seq.status.stage == Stage.DELIVERING and 0.3 <= t - seq.m.t_stage < 0.5:
+                x.wrench = np.array([0.0, 0.0, self.push_n, 0, 0, 0])
+            return x
+
+    cfg = SequencerConfig()
+    far = _plan()
+    far.X_WG_handover = far.X_WG_handover.copy()
+    far.X_WG_handover[:3, 3] += [0.0, 0.0, cfg.person_zone_radius_m + 0.5]  # the person well away from the pick
+    # 110 N at the pick, far from the person: past the near limit, within the arm's own.
+    seq, _ = _run(SqueezingOnTheTable(110.0, weight_taken_at=3.0, plan=far))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    seq, _ = _run(SqueezingOnTheTable(cfg.max_flange_force_away_n + 10.0, weight_taken_at=3.0, plan=far))
+    assert seq.status.failure == Failure.PROTECTIVE_STOP and f"limit {cfg.max_flange_force_away_n:.0f} N" in seq.status.reason
+    # The same 110 N with the person within reach of the pick stops the arm.
+    seq, _ = _run(SqueezingOnTheTable(110.0, weight_taken_at=3.0))
+    assert seq.status.failure == Failure.PROTECTIVE_STOP and f"limit {cfg.max_flange_force_n:.0f} N" in seq.status.reason
 
 
 class _ReceiverAtWork(Script):
