@@ -68,9 +68,10 @@ class SequencerConfig:
     # external); below ISO/TS 15066's 140 N quasi-static limit for the hand and fingers.
     max_flange_force_n: float = 80.0
     # That limit holds within ``person_zone_radius_m`` of where the gripper meets the hand
-    # (and all through the wait for the grip); farther off, as a UR's safety configuration
-    # keeps its reduced limits to a zone around people, the limit is the e-Series' normal
-    # mode factory default (150 N, UR e-Series user manual). Closing on a curved or
+    # (and all through the wait for the grip). Farther off the limit is the arm's normal
+    # one, as a UR's safety system keeps its reduced-mode limits to a zone around people
+    # (a trigger plane or input; the normal-mode limits are the integrator's choice, UR
+    # e-Series manual, "Normal and Reduced Mode"): 150 N here. Closing on a curved or
     # bevelled part of an object on the table wedges it into the table by the slope's share
     # of the grip force: 85-110 N on a can's lid, a controller's grips and a glasses frame
     # in the simulation, the gripper's own squeeze against the table, not a collision.
