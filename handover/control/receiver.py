@@ -6,6 +6,7 @@ and each finger stops where it meets the object)."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,16 +57,25 @@ def settle_on_contact(
     against one straight finger. ``touching_segments``: the hand joints (1..15) whose
     segment (the link that joint moves) touches the object. Abduction keeps its target: a
     finger pushed sideways by the contact springs back."""
-    from handover.hand.skeleton import DIGIT_JOINTS
-
     frozen = np.array(frozen, float)
-    for k, j in enumerate(receiver_joints()):
-        if j.dof != 0 or not np.isnan(frozen[k]):
-            continue
-        chain = DIGIT_JOINTS[digit_of_joint(j.hand_joint)]
-        if any(s in touching_segments for s in chain[chain.index(j.hand_joint):]):
+    for k, segments_on in _flexion_segments_on():
+        if np.isnan(frozen[k]) and not segments_on.isdisjoint(touching_segments):
             frozen[k] = q_now[k] + squeeze_rad
     return np.where(np.isnan(frozen), targets, frozen), frozen
+
+
+@functools.lru_cache(maxsize=1)
+def _flexion_segments_on() -> tuple[tuple[int, frozenset[int]], ...]:
+    """Each flexion joint's position index with the segments it moves: its own and those
+    beyond it on its finger (hand joint ids), for ``settle_on_contact``."""
+    from handover.hand.skeleton import DIGIT_JOINTS
+
+    out = []
+    for k, j in enumerate(receiver_joints()):
+        if j.dof == 0:
+            chain = DIGIT_JOINTS[digit_of_joint(j.hand_joint)]
+            out.append((k, frozenset(chain[chain.index(j.hand_joint):])))
+    return tuple(out)
 
 
 def opened_joint_positions(q_receive: np.ndarray, opening: float = 0.6) -> np.ndarray:

@@ -22,9 +22,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
-from handover.modelgen.ur5e import dh_forward_kinematics
 from handover.planning.pick import GRAVITY_M_S2
+from handover.planning.ur5e_ik import tcp_position_W
 from handover.types import FINAL_APPROACH_SEGMENT, Failure, HandoverStatus, Stage
 
 
@@ -223,11 +222,9 @@ class HandoverSequence:
         the person (the TCP within ``person_zone_radius_m`` of its pose at the handover, or
         waiting for the grip), ``max_flange_force_away_n`` elsewhere."""
         plan = self.m.plan
-        if stage != Stage.DELIVERING or plan is None or getattr(plan, "X_WG_handover", None) is None:
+        if stage != Stage.DELIVERING or plan is None:
             return self.cfg.max_flange_force_n
-        X_W_tool0 = dh_forward_kinematics(np.asarray(q, float))
-        p_tcp = X_W_tool0[:3, 3] + X_W_tool0[:3, 2] * TCP_OFFSET_M
-        near = np.linalg.norm(p_tcp - np.asarray(plan.X_WG_handover, float)[:3, 3]) <= self.cfg.person_zone_radius_m
+        near = np.linalg.norm(tcp_position_W(q) - np.asarray(plan.X_WG_handover, float)[:3, 3]) <= self.cfg.person_zone_radius_m
         return self.cfg.max_flange_force_n if near else self.cfg.max_flange_force_away_n
 
     def _holding_object(self, stage: Stage, t: float) -> bool:
@@ -358,11 +355,12 @@ class HandoverSequence:
                     o.grip_force_n = float(self._force_of(self.status.object_id))
                     self._enter(Stage.DELIVERING, t)
         elif s in (Stage.DELIVERING, Stage.WAITING_FOR_GRIP) and np.all(np.isfinite(force)) \
-                and np.linalg.norm(external := self._external_force(force, self._holding_object(s, t))) > (
-                    limit := self._force_limit_n(s, x.q)):
+                and (external_n := float(np.linalg.norm(self._external_force(force, self._holding_object(s, t))))) \
+                > min(self.cfg.max_flange_force_n, self.cfg.max_flange_force_away_n) \
+                and external_n > (limit := self._force_limit_n(s, x.q)):  # where the arm is: only past the lower limit
             o.hold(x.q)  # stop where it is, gripper as it is
             self.status = replace(self.status, failed_stage=s, failure=Failure.PROTECTIVE_STOP,
-                                  reason=f"protective stop: {np.linalg.norm(external):.0f} N of external force on the flange "
+                                  reason=f"protective stop: {external_n:.0f} N of external force on the flange "
                                          f"(limit {limit:.0f} N)")
             self._enter(Stage.FAILED, t)
         elif s == Stage.DELIVERING:

@@ -26,6 +26,16 @@ def forward_kinematics(q: np.ndarray) -> np.ndarray:
     return X_BASE_LINK_DH.T @ dh_forward_kinematics(q)  # base_link's DH chain, less the turn to base_link
 
 
+def tcp_position_W(q: np.ndarray) -> np.ndarray:
+    """The 2FG7's TCP in the world at joints q (6,): the UR5e's base_link sits at the world
+    origin, as the station and ``ArmModel`` weld it, and the TCP is ``TCP_OFFSET_M`` out
+    along the flange's z."""
+    from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
+
+    X = dh_forward_kinematics(np.asarray(q, float))
+    return X[:3, 3] + X[:3, 2] * TCP_OFFSET_M
+
+
 @njit(cache=True)
 def _dh_nb(i, q, A, D, ALPHA):
     """``modelgen.ur5e.dh_link_transform``, compiled (a test holds the two equal)."""

@@ -7,18 +7,11 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.control.sequencer import HandoverSequence, SequencerInputs
+from handover.planning.ur5e_ik import tcp_position_W
 from handover.types import Failure, HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
 
 Q0 = np.zeros(6)
 Q1 = np.full(6, 0.2)
-
-
-def _tcp(q):
-    from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
-    from handover.modelgen.ur5e import dh_forward_kinematics
-
-    X = dh_forward_kinematics(q)
-    return X[:3, 3] + X[:3, 2] * TCP_OFFSET_M
 
 
 def _plan():
@@ -30,7 +23,7 @@ def _plan():
     # The handover pose is where the delivery ends (the TCP at Q1), the gripper going in along +x.
     X_WG = np.eye(4)
     X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-    X_WG[:3, 3] = _tcp(Q1)
+    X_WG[:3, 3] = tcp_position_W(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
                            t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG)
 

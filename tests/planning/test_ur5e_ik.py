@@ -106,3 +106,11 @@ def test_the_compiled_dh_link_transform_is_the_model_s():
     for i in range(6):
         for q in (-2.5, 0.0, 0.7, 3.1):
             assert np.allclose(_dh_nb(i, q, _A, _D, _ALPHA), dh_link_transform(i, q), atol=1e-15)
+
+
+def test_the_tcp_from_the_joints_alone_is_where_the_robot_model_puts_it(arm):
+    from handover.planning.ur5e_ik import tcp_position_W
+
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-math.pi, math.pi, size=(10, 6)):
+        assert np.allclose(tcp_position_W(q), arm.tcp_pose(q)[:3, 3], atol=1e-9)
