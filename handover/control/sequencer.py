@@ -166,6 +166,14 @@ class _Memory:
         return self.retreat_offset_s if self.retreat_offset_s > 0.0 else None
 
 
+def _away_from_robot(X_WG_handover) -> np.ndarray:
+    """The horizontal unit vector from the robot's base (the world origin) to the handover
+    pose: the way a person standing across from the robot draws the object to themselves."""
+    p = np.asarray(X_WG_handover, float)[:2, 3]
+    norm = float(np.linalg.norm(p))
+    return p / norm if norm > 1e-6 else np.array([1.0, 0.0])
+
+
 def _rate(trajectory, tau: float) -> np.ndarray | None:
     """The trajectory's joint velocity at tau; None once it has ended (hold its end)."""
     if tau >= trajectory.end_time():
@@ -413,7 +421,7 @@ class HandoverSequence:
                 # press the object down: fingers closing on it from above push it sideways
                 # and down at once, and letting go then drops it out of the hand.
                 change = w - m.wrench_base
-                pulled = (np.linalg.norm(change[:2]) >= max(self.cfg.pull_force_n, weight)
+                pulled = (float(change[:2] @ _away_from_robot(m.plan.X_WG_handover)) >= max(self.cfg.pull_force_n, weight)
                           and change[2] >= -self.cfg.pull_max_press_n)
                 # A push back along the approach beyond the weight it bears is the hand
                 # meeting the object (or the arm stopped by it), not a grip taking it.

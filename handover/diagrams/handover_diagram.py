@@ -116,6 +116,10 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     c(sequencer.GetOutputPort("perception_request"), perception.GetInputPort("request"))
     c(sequencer.GetOutputPort("utterance"), intent.GetInputPort("utterance"))
     c(perception.GetOutputPort("hand_observation"), intent.GetInputPort("hand_observation"))
+    # What the robot can pass: the scenario's object on the table (the same declaration
+    # the object's pose on hardware comes from; there is no object detector yet).
+    on_table = builder.AddNamedSystem("objects_on_table", ConstantValueSource(AbstractValue.Make((scenario.object.id,))))
+    c(on_table.get_output_port(), intent.GetInputPort("objects_on_table"))
     c(sequencer.GetOutputPort("object_id"), clouds.GetInputPort("object_id"))
     c(sequencer.GetOutputPort("imagination_request"), imagination.GetInputPort("request"))
     c(sequencer.GetOutputPort("task"), imagination.GetInputPort("task"))

@@ -8,7 +8,11 @@ catalogue object and a hand in the template, or a clarification question:
   receiving hand, else the robot asks which hand;
 * two objects about equally likely -> "Do you want the A or the B?";
 * nothing fits -> "I don't know which object you mean - could you name it?";
-* a named object the catalogue lacks -> ``not_in_catalogue`` and a question.
+* a named object the catalogue lacks -> ``not_in_catalogue`` and a question;
+* given the objects on the table, the choice is among them (a co-worker passes what is
+  there): the probabilities are renormalised over them, unless the request points
+  elsewhere so strongly that it is more likely about an object that is not there; then
+  the robot says it does not see that object (``ON_TABLE_PRIOR``).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ __all__ = [
     "AMBIGUITY_RATIO",
     "AMBIGUITY_MAX_TOP",
     "NONE_FITS_QUESTION",
+    "ON_TABLE_PRIOR",
+    "ground_on_table",
 ]
 
 BACKEND_NAMES = ("embedded", "openai", "smollm2")
@@ -42,18 +48,50 @@ NAMED_AMBIGUITY_RATIO = 0.3
 # Below this the top object is a guess: ask rather than act.
 LOW_CONFIDENCE = 0.35
 NONE_FITS_QUESTION = "I don't know which object you mean \u2014 could you name it?"
+# How likely a request is about an object on the table before its words are weighed: the
+# person asks for what they see. With it, the request counts as one for the objects there
+# when P(on the table | words) >= 1/2, i.e. when their probability mass m has
+# ON_TABLE_PRIOR m >= (1 - ON_TABLE_PRIOR)(1 - m). Chosen on the intent development
+# set's "dev" split (`handover intent-bench --split dev --on-table`): 0.95 hands over the
+# object alone on the table for 98.7 % of its requests and, with one other object there
+# instead, wrongly hands that for 1.7 %; the "heldout" split gives 97.9 % and 2.4 %.
+ON_TABLE_PRIOR = 0.95
 
 
 @runtime_checkable
 class IntentBackend(Protocol):
     name: str
 
-    def infer(self, utterance: str, observed_hand: Hand | None = None) -> IntentResult: ...
+    def infer(self, utterance: str, observed_hand: Hand | None = None,
+              on_table: frozenset[str] | None = None) -> IntentResult:
+        """``on_table``: the catalogue objects the robot can pass now (None: any); pass
+        it on to ``decide``."""
+        ...
 
 
 def _catalogue_list() -> str:
-    names = list(TEMPLATE_NAMES.values())
+    return _names_list(list(TEMPLATE_NAMES))
+
+
+def _names_list(object_ids: list[str]) -> str:
+    names = [TEMPLATE_NAMES[o] for o in object_ids]
+    if len(names) <= 1:
+        return "".join(names)
     return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def ground_on_table(probs: dict[str, float], on_table) -> tuple[dict[str, float], str | None]:
+    """The probabilities given that the request is about an object on the table
+    (renormalised over ``on_table``; the others 0), and None; or, when the request is
+    more likely about an object that is not there (``ON_TABLE_PRIOR``), the
+    probabilities unchanged and the most likely object, which is not on the table."""
+    unknown = set(on_table) - set(probs)
+    if unknown:
+        raise ValueError(f"objects on the table not in the catalogue: {sorted(unknown)}; valid: {', '.join(probs)}")
+    mass = sum(p for o, p in probs.items() if o in on_table)
+    if ON_TABLE_PRIOR * mass < (1.0 - ON_TABLE_PRIOR) * (1.0 - mass) or mass <= 0.0:
+        return probs, max(probs, key=probs.get)
+    return {o: (p / mass if o in on_table else 0.0) for o, p in probs.items()}, None
 
 
 def decide(
@@ -66,13 +104,18 @@ def decide(
     hand_parse: HandParse | None = None,
     not_in_catalogue: str | None = "auto",
     named: frozenset[str] = frozenset(),
+    on_table: frozenset[str] | None = None,
 ) -> IntentResult:
     """Apply the shared rules to a backend's object probabilities (summing to 1).
 
     ``fits`` False: nothing in the catalogue matches the request. ``named``: the objects
     the utterance names outright. ``not_in_catalogue``: "auto" looks for a requested
-    non-catalogue object in the utterance; None skips that.
+    non-catalogue object in the utterance; None skips that. ``on_table``: the objects
+    the robot can pass (None: any in the catalogue).
     """
+    absent_top = None
+    if on_table is not None:
+        probs, absent_top = ground_on_table(probs, on_table)
     ranked = sorted(probs.items(), key=lambda kv: -kv[1])
     (top, p1), (second, p2) = ranked[0], ranked[1]
     hand_parse = hand_parse if hand_parse is not None else parse_hand(utterance)
@@ -96,6 +139,10 @@ def decide(
         return result(clarify=f"The {missing} isn't among the objects I can pass.{hint}", not_in_catalogue=missing)
     if not fits:
         return result(clarify=NONE_FITS_QUESTION)
+    if absent_top is not None:
+        there = _names_list(sorted(on_table))
+        offer = f" I can pass you the {there}." if there else " There is nothing on the table I can pass."
+        return result(clarify=f"I don't see the {TEMPLATE_NAMES[absent_top]} here.{offer}")
     either = f"Do you want the {TEMPLATE_NAMES[top]} or the {TEMPLATE_NAMES[second]}?"
     if p2 >= AMBIGUITY_RATIO * p1 and p1 < AMBIGUITY_MAX_TOP:
         return result(object_id=top, clarify=either)

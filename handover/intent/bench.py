@@ -82,12 +82,36 @@ def _score(backend, rows: list[dict]) -> dict:
     }
 
 
+def _score_on_table(backend, rows: list[dict]) -> dict:
+    """Requests grounded on the objects on the table (``decide``'s ``on_table``): with the
+    requested object alone there, how often it is handed over (object and hand right, no
+    question); with one other object there instead (each of the others in turn), how
+    often that one is wrongly handed over (a question is the right answer then)."""
+    from handover.objects import OBJECT_IDS
+
+    alone, by_level, wrong = [], defaultdict(list), []
+    for r in rows:
+        res = backend.infer(r["utterance"], _hand(r.get("observed_hand")), on_table=frozenset({r["object"]}))
+        correct = res.ok and res.object_id == r["object"] and res.hand is not None and res.hand.value == r["hand"]
+        alone.append(correct)
+        by_level[r["level"]].append(correct)
+        for other in OBJECT_IDS:
+            if other != r["object"]:
+                wrong.append(backend.infer(r["utterance"], _hand(r.get("observed_hand")), on_table=frozenset({other})).ok)
+    return {"handed_when_alone": float(np.mean(alone)) if alone else float("nan"),
+            "handed_when_alone_by_level": {lvl: float(np.mean(by_level[lvl])) for lvl in LEVELS if by_level[lvl]},
+            "wrongly_handed_when_absent": float(np.mean(wrong)) if wrong else float("nan")}
+
+
 def run_intent_bench(backends: list[str], devset_path: str | Path | None = None, split: str | None = None,
-                     backend_options: dict[str, dict] | None = None, verbose: bool = True) -> dict:
+                     backend_options: dict[str, dict] | None = None, verbose: bool = True,
+                     on_table: bool = False) -> dict:
     """Run each backend over the dev set; print a summary when ``verbose``; return the figures.
 
     A backend that cannot be loaded (a missing package or model file, no server) is
-    reported as skipped with the reason, not raised.
+    reported as skipped with the reason, not raised. ``on_table`` adds the figures of
+    requests grounded on what lies on the table (``_score_on_table``; 16 inferences a
+    request).
     """
     rows = load_devset(devset_path, split)
     report = {"devset": str(devset_path or DEVSET_PATH), "split": split or "all", "n": len(rows), "backends": {}}
@@ -104,6 +128,8 @@ def run_intent_bench(backends: list[str], devset_path: str | Path | None = None,
         if verbose:
             print(f"{name}: loaded in {load_s:.1f} s, running {len(rows)} utterances ...", flush=True)
         scores = _score(backend, rows)
+        if on_table:
+            scores["on_table"] = _score_on_table(backend, rows)
         scores["load_s"] = load_s
         report["backends"][name] = scores
         if verbose:
@@ -119,6 +145,11 @@ def _print_scores(name: str, s: dict) -> None:
     print(f"  hand {100 * s['hand_accuracy']:.1f}%  clarification rate {100 * s['clarification_rate']:.1f}%  "
           f"{1000 * s['time_per_utterance_s']:.1f} ms/utterance (max {1000 * s['max_time_per_utterance_s']:.0f} ms)  "
           f"object ECE {s['object_ece']:.3f}", flush=True)
+    if "on_table" in s:
+        t = s["on_table"]
+        levels = "  ".join(f"{lvl} {100 * v:5.1f}%" for lvl, v in t["handed_when_alone_by_level"].items())
+        print(f"  on the table: handed when alone {100 * t['handed_when_alone']:.1f}% ({levels}); wrongly handed when "
+              f"another object lies there instead {100 * t['wrongly_handed_when_absent']:.1f}%", flush=True)
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -222,12 +253,14 @@ def main_intent(argv: list[str] | None = None) -> int:
 
 
 def main_intent_bench(argv: list[str] | None = None) -> int:
-    """`handover intent-bench [--backends embedded,smollm2] [--split dev|heldout|all] [--json]`."""
+    """`handover intent-bench [--backends embedded,smollm2] [--split dev|heldout|all] [--on-table] [--json]`."""
     parser = argparse.ArgumentParser(prog="handover intent-bench", description="Intent accuracy on the dev set.")
     parser.add_argument("--backends", default="embedded", help="comma-separated: " + ",".join(BACKEND_NAMES))
     parser.add_argument("--devset", help=f"JSONL dev set (default {DEVSET_PATH.name} in handover/intent)")
     parser.add_argument("--split", choices=["dev", "heldout", "all"], default="all")
     parser.add_argument("--failures", action="store_true", help="list the utterances each backend got wrong")
+    parser.add_argument("--on-table", action="store_true",
+                        help="also ground each request on the objects on the table: the object alone, or another instead")
     parser.add_argument("--json", action="store_true")
     _add_backend_arguments(parser)
     args = parser.parse_args(argv)
@@ -235,7 +268,8 @@ def main_intent_bench(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in BACKEND_NAMES]
     if unknown:
         parser.error(f"unknown backend(s) {', '.join(unknown)}; choose from {', '.join(BACKEND_NAMES)}")
-    report = run_intent_bench(names, args.devset, args.split, _backend_options(args), verbose=not args.json)
+    report = run_intent_bench(names, args.devset, args.split, _backend_options(args), verbose=not args.json,
+                              on_table=args.on_table)
     if args.json:
         print(json.dumps(report))
     elif args.failures:

@@ -176,7 +176,8 @@ class EmbeddedBackend:
         fits = bool(lex_scores.max() > 0.0 or (has_content and sem.max() >= SEMANTIC_FLOOR))
         return dict(zip(OBJECT_IDS, p.tolist())), fits, lex.named
 
-    def infer(self, utterance: str, observed_hand: Hand | None = None) -> IntentResult:
+    def infer(self, utterance: str, observed_hand: Hand | None = None,
+              on_table: frozenset[str] | None = None) -> IntentResult:
         started = time.perf_counter()
         probs, fits, named = self.probabilities(utterance)
-        return decide(probs, utterance, observed_hand, self.name, started, fits=fits, named=named)
+        return decide(probs, utterance, observed_hand, self.name, started, fits=fits, named=named, on_table=on_table)

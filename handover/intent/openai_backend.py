@@ -79,7 +79,7 @@ class OpenAIChatBackend:
         return content
 
     def infer(self, utterance: str, observed_hand: Hand | None = None,
-              hand_image_png: bytes | None = None) -> IntentResult:
+              hand_image_png: bytes | None = None, on_table: frozenset[str] | None = None) -> IntentResult:
         started = time.perf_counter()
         messages = self.messages(utterance, observed_hand, hand_image_png)
         self.last_errors = []
@@ -115,7 +115,7 @@ class OpenAIChatBackend:
         probs = {oid: (1.0 if oid == object_id else 0.0) for oid in OBJECT_IDS}
         # The hand: the words, else the perceived hand, else what the model saw in the image.
         fallback = observed_hand if observed_hand is not None else (llm_hand if hand_image_png is not None else None)
-        return decide(probs, utterance, fallback, self.name, started)
+        return decide(probs, utterance, fallback, self.name, started, on_table=on_table)
 
 
 def _with_clarify(result: IntentResult, question: str) -> IntentResult:

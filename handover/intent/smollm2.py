@@ -107,9 +107,10 @@ class SmolLM2Backend:
             scores[index] = sum(_log_softmax(logits[j])[tokens[first + j]] for j in range(len(tokens) - first))
         return scores - self._prior if calibrated else scores
 
-    def infer(self, utterance: str, observed_hand: Hand | None = None) -> IntentResult:
+    def infer(self, utterance: str, observed_hand: Hand | None = None,
+              on_table: frozenset[str] | None = None) -> IntentResult:
         started = time.perf_counter()
         logp = self.object_logprobs(utterance, observed_hand)
         p = np.exp(logp - logp.max())
         p /= p.sum()
-        return decide(dict(zip(OBJECT_IDS, p.tolist())), utterance, observed_hand, self.name, started)
+        return decide(dict(zip(OBJECT_IDS, p.tolist())), utterance, observed_hand, self.name, started, on_table=on_table)

@@ -17,7 +17,9 @@ from handover.types import HandObservation
 
 
 class IntentSystem(LeafSystem):
-    """Ports: in `utterance` (Utterance), `hand_observation` (HandObservation); out `task` (IntentResult).
+    """Ports: in `utterance` (Utterance), `hand_observation` (HandObservation),
+    `objects_on_table` (a tuple of catalogue ids: what the robot can pass now; left
+    unconnected or empty, any catalogue object); out `task` (IntentResult).
 
     ``recognizer`` (a :class:`handover.intent.speech.SpeechRecognizer`) is needed only for
     audio requests. A request that cannot be understood (no wake phrase, silent audio)
@@ -31,6 +33,7 @@ class IntentSystem(LeafSystem):
         self._recognizer = recognizer
         self._utterance = self.DeclareAbstractInputPort("utterance", AbstractValue.Make(Utterance()))
         self._hand = self.DeclareAbstractInputPort("hand_observation", AbstractValue.Make(HandObservation(found=False)))
+        self._on_table = self.DeclareAbstractInputPort("objects_on_table", AbstractValue.Make(()))
         self._seq_index = self.DeclareAbstractState(AbstractValue.Make(0))  # the last request answered
         self._result_index = self.DeclareAbstractState(AbstractValue.Make(IntentResult.idle(backend.name)))
         self.DeclarePerStepUnrestrictedUpdateEvent(self._update)
@@ -55,17 +58,18 @@ class IntentSystem(LeafSystem):
             return EventStatus.DidNothing()
         observation: HandObservation = self._hand.Eval(context) if self._hand.HasValue(context) else None
         observed_hand = observation.side if observation is not None and observation.found else None
-        result = self._infer(utterance, observed_hand)
+        on_table = tuple(self._on_table.Eval(context)) if self._on_table.HasValue(context) else ()
+        result = self._infer(utterance, observed_hand, frozenset(on_table) if on_table else None)
         self.inference_count += 1
         state.get_mutable_abstract_state(self._seq_index).set_value(utterance.seq)
         state.get_mutable_abstract_state(self._result_index).set_value(result)
         return EventStatus.Succeeded()
 
-    def _infer(self, utterance: Utterance, observed_hand) -> IntentResult:
+    def _infer(self, utterance: Utterance, observed_hand, on_table) -> IntentResult:
         from handover.intent.speech import SpeechError
 
         if utterance.text is not None:
-            return self._backend.infer(utterance.text, observed_hand)
+            return self._ask(utterance.text, observed_hand, on_table)
         if self._recognizer is None:
             return _not_understood(self._backend.name, "audio requests need a speech recognizer")
         try:
@@ -75,7 +79,14 @@ class IntentSystem(LeafSystem):
                 heard = self._recognizer.listen(utterance.samples, utterance.sample_rate_hz)
         except SpeechError as exc:
             return _not_understood(self._backend.name, str(exc))
-        return self._backend.infer(heard.request, observed_hand)
+        return self._ask(heard.request, observed_hand, on_table)
+
+    def _ask(self, text: str, observed_hand, on_table) -> IntentResult:
+        # A backend written before the table was known takes no ``on_table``: ask it
+        # only when there is a table to ground on.
+        if on_table is None:
+            return self._backend.infer(text, observed_hand)
+        return self._backend.infer(text, observed_hand, on_table=on_table)
 
     def _calc_task(self, context, output):
         output.set_value(context.get_abstract_state(self._result_index).get_value())

@@ -180,12 +180,25 @@ def test_a_hand_pushing_the_object_back_along_the_approach_has_not_taken_it():
     assert seq.status.stage == Stage.DONE and seq.status.released
 
 
-def test_fingers_pushing_the_object_sideways_and_down_are_not_a_pull():
-    # 18 N sideways with 12 N down: a thumb closing from above, not a hand holding it.
-    seq, _ = _run(_ReceiverAtWork([12.0, -13.0, -12.0]))
+def _towards_the_person(force_n: float, sideways_n: float = 0.0, down_n: float = 0.0) -> list[float]:
+    """A force at the flange: along the horizontal line from the robot's base to the
+    handover pose (the person stands beyond it), across it, and down."""
+    away = tcp_position_W(Q1)[:2] / np.linalg.norm(tcp_position_W(Q1)[:2])
+    across = np.array([-away[1], away[0]])
+    return [*(force_n * away + sideways_n * across), -down_n]
+
+
+def test_fingers_pushing_the_object_sideways_or_down_are_not_a_pull():
+    # 18 N drawn towards the person but 12 N down: a thumb closing from above, not a hand
+    # holding it.
+    seq, _ = _run(_ReceiverAtWork(_towards_the_person(18.0, down_n=12.0)))
     assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
-    # The same sideways force with the load still carried as before is a pull: let go.
-    seq, _ = _run(_ReceiverAtWork([12.0, -13.0, 0.0]))
+    # 18 N across the way to the person, the load still carried: a thumb shoving the
+    # object through the pads before the fingers hold it (letting go drops it).
+    seq, _ = _run(_ReceiverAtWork(_towards_the_person(0.0, sideways_n=18.0)))
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    # The same 18 N drawn towards the person, the load still carried, is a pull: let go.
+    seq, _ = _run(_ReceiverAtWork(_towards_the_person(18.0, sideways_n=5.0)))
     assert seq.status.stage == Stage.DONE and seq.status.released
 
 

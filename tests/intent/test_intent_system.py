@@ -85,3 +85,29 @@ def test_audio_request_through_the_recognizer(embedded, recognizer, speak):
     system.GetInputPort("hand_observation").FixValue(context, HandObservation(found=False))
     system.ExecuteForcedEvents(context)
     assert system.GetOutputPort("task").Eval(context).task == "Pass the knife to the right hand of human"
+
+
+class TableAwareBackend(CountingBackend):
+    def infer(self, utterance, observed_hand=None, on_table=None):
+        self.calls.append((utterance, observed_hand, on_table))
+        return self.inner.infer(utterance, observed_hand, on_table=on_table)
+
+
+def test_the_objects_on_the_table_reach_the_backend(embedded):
+    backend = TableAwareBackend(embedded)
+    system = IntentSystem(backend)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("utterance").FixValue(context, Utterance(seq=1, text="I can't see the players from these seats."))
+    system.GetInputPort("hand_observation").FixValue(context, HandObservation(found=True, side=Hand.RIGHT))
+    system.GetInputPort("objects_on_table").FixValue(context, ("binoculars",))
+    system.ExecuteForcedEvents(context)
+    assert backend.calls[-1][2] == frozenset({"binoculars"})
+    assert system.GetOutputPort("task").Eval(context).task == "Pass the binoculars to the right hand of human"
+
+
+def test_a_backend_without_on_table_is_still_asked_when_the_table_is_unknown(setup):
+    backend, system, context = setup  # CountingBackend.infer takes no on_table
+    system.GetInputPort("utterance").FixValue(context, Utterance(seq=1, text="I need to cut this ribbon"))
+    system.GetInputPort("hand_observation").FixValue(context, HandObservation(found=True, side=Hand.LEFT))
+    system.ExecuteForcedEvents(context)
+    assert system.GetOutputPort("task").Eval(context).object_id == "scissors"
