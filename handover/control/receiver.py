@@ -209,3 +209,94 @@ def meet_offset(gap_W: np.ndarray | None, palm_normal_W: np.ndarray, press_m: fl
     norm = float(np.linalg.norm(gap))
     direction = gap / norm if norm > 1e-4 else np.asarray(palm_normal_W, float)
     return gap + press_m * direction
+
+
+@dataclass(frozen=True)
+class HoldModel:
+    """A person's hold on an object once their fingers have closed on it in opposition.
+
+    The simulated fingers are rigid capsules in point contact: each touches the object at
+    one point, so they resist no twist and a flat palm carries it on a single point,
+    where a person's soft finger pads and palm grip it over patches. Once a grip has lasted
+    ``engage_after_s``, the hand therefore holds the object as a grip does: a stiff,
+    critically damped 6-DoF spring from the palm to the object at the pose it had then,
+    limited to what a person's grip resists, ``max_force_n`` and ``max_torque_nm``, which
+    it reaches as the object is pulled ``max_slip_m`` or turned ``max_turn_rad`` out of
+    place (a 1.45 kg drill sags 7 mm in it). Pulled out of place by more than
+    ``max_slip_m`` or turned by more than ``max_turn_rad`` (a gripper dragging it away
+    harder than the grip resists) the grip gives and the object is left to the fingers'
+    contacts alone.
+
+    Grip figures: holding and passing objects, people squeeze with 5-30 N (Westling and
+    Johansson 1984, Exp. Brain Res. 53:277-284; Chan, Parker, Van der Loos and Croft 2012,
+    IJRR 31(10)) and resist pulls well past that; 40 N and 2 N m are a firm everyday grip,
+    far below a maximal one (300-500 N power grip)."""
+
+    engage_after_s: float = 0.10
+    damping_ratio: float = 1.0
+    max_force_n: float = 40.0
+    max_torque_nm: float = 2.0
+    max_slip_m: float = 0.02
+    max_turn_rad: float = 0.5
+
+
+def _rotation_vector(R: np.ndarray) -> np.ndarray:
+    """The axis times the angle (rad) of a rotation matrix."""
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    angle = float(np.arccos(c))
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = np.linalg.norm(w)
+    if s < 1e-9:
+        return np.zeros(3) if angle < 1e-6 else _rotation_vector_near_pi(R, angle)
+    return w / s * angle
+
+
+def _rotation_vector_near_pi(R: np.ndarray, angle: float) -> np.ndarray:
+    axis = np.sqrt(np.clip((np.diag(R) + 1.0) / 2.0, 0.0, None))
+    k = int(np.argmax(axis))
+    axis = (R[:, k] + np.eye(3)[:, k]) / (2.0 * axis[k])
+    return axis / np.linalg.norm(axis) * angle
+
+
+def hold_gains(mass_kg: float, inertia_kg_m2: float, time_step_s: float, model: HoldModel = HoldModel()
+               ) -> tuple[float, float, float, float]:
+    """(stiffness N/m, damping N s/m, rotational stiffness N m/rad, rotational damping
+    N m s/rad) of the hold: the grip's limits over the slip and turn that reach them,
+    damped at ``damping_ratio`` on the object's mass and inertia, and kept within what the
+    plant's explicit step of ``time_step_s`` integrates stably (k dt^2 / m <= 1/4,
+    d dt / m <= 1/2; a 20 g toothbrush is held less stiffly)."""
+    dt2 = time_step_s * time_step_s
+    k = min(model.max_force_n / model.max_slip_m, 0.25 * mass_kg / dt2)
+    d = min(2.0 * model.damping_ratio * np.sqrt(k * mass_kg), 0.5 * mass_kg / time_step_s)
+    k_rot = min(model.max_torque_nm / model.max_turn_rad, 0.25 * inertia_kg_m2 / dt2)
+    d_rot = min(2.0 * model.damping_ratio * np.sqrt(k_rot * inertia_kg_m2), 0.5 * inertia_kg_m2 / time_step_s)
+    return k, d, k_rot, d_rot
+
+
+def hold_wrench(X_WP: np.ndarray, V_WP: np.ndarray, X_WO: np.ndarray, V_WO: np.ndarray, p_OOcm: np.ndarray,
+                X_PO_held: np.ndarray, gains: tuple[float, float, float, float], model: HoldModel = HoldModel()
+                ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The hold's force (N) and torque (N m) on the object at its centre of mass (world),
+    each cut to the grip's limits, and whether the grip has given (the object out of
+    place past ``max_slip_m`` or ``max_turn_rad``). ``X_WP``/``X_WO`` (4x4) are the
+    palm's and the object's poses, ``V_WP``/``V_WO`` their spatial velocities (angular,
+    then translational of the frame origins; world); ``X_PO_held`` the object in the
+    palm as it was when the grip engaged; ``gains`` from ``hold_gains``. The palm bears
+    the opposite."""
+    k, d, k_rot, d_rot = gains
+    X_WO_held = X_WP @ X_PO_held
+    p_held = X_WO_held[:3, :3] @ p_OOcm + X_WO_held[:3, 3]
+    p_now = X_WO[:3, :3] @ p_OOcm + X_WO[:3, 3]
+    w_P, v_P = V_WP[:3], V_WP[3:]
+    w_O, v_O = V_WO[:3], V_WO[3:] + np.cross(V_WO[:3], p_now - X_WO[:3, 3])
+    v_held = v_P + np.cross(w_P, p_held - X_WP[:3, 3])
+    force = k * (p_held - p_now) + d * (v_held - v_O)
+    turn = _rotation_vector(X_WO_held[:3, :3] @ X_WO[:3, :3].T)
+    torque = k_rot * turn + d_rot * (w_P - w_O)
+    f, t = float(np.linalg.norm(force)), float(np.linalg.norm(torque))
+    if f > model.max_force_n:
+        force *= model.max_force_n / f
+    if t > model.max_torque_nm:
+        torque *= model.max_torque_nm / t
+    given = float(np.linalg.norm(p_held - p_now)) > model.max_slip_m or float(np.linalg.norm(turn)) > model.max_turn_rad
+    return force, torque, given

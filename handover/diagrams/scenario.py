@@ -133,6 +133,10 @@ class ReceiverConfig:
     arm_damping_ns_per_m: float = 120.0
     take_lift_m: float = 0.015
     take_pull_m: float = 0.010
+    # How the hand keeps hold of what it has gripped: "grip" (a person's grip, force-
+    # limited, once the fingers have closed on it in opposition: control.receiver.HoldModel)
+    # or "fingers" (the fingers' rigid point contacts alone, which hold no twist).
+    grip_model: str = "grip"
 
 
 @dataclass
@@ -209,6 +213,8 @@ class Scenario:
             bad("receiver.side", self.receiver.side, 'valid: "left", "right" or "" (sampled)')
         if self.receiver.grasp_type not in ("", "open_palm", "precision", "power"):
             bad("receiver.grasp_type", self.receiver.grasp_type, 'valid: "open_palm", "precision", "power" or ""')
+        if self.receiver.grip_model not in ("grip", "fingers"):
+            bad("receiver.grip_model", self.receiver.grip_model, 'valid: "grip" (a person\'s grip) or "fingers" (contacts alone)')
         if len(self.table.size_m) != 3 or min(self.table.size_m) <= 0:
             bad("table.size_m", self.table.size_m, "it needs 3 positive sizes")
         return self

@@ -247,6 +247,20 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
         plant.AddJointActuator(f"{name}_actuator", joint).set_controller_gains(gains)
 
 
+def _hold_of(receiver, obj_body, plant: MultibodyPlant):
+    """The ``SimulatedReceiverController``'s ``hold``: the person's grip model with the
+    object's mass, centre of mass and largest principal moment of inertia; None when
+    the scenario's receiver holds with the fingers' contacts alone."""
+    from handover.control.receiver import HoldModel
+
+    if receiver.grip_model == "fingers":
+        return None
+    M = obj_body.default_spatial_inertia()
+    com = M.get_com()
+    inertia = float(np.max(M.Shift(com).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
+    return HoldModel(), float(obj_body.default_mass()), np.asarray(com, float), inertia, float(plant.time_step())
+
+
 def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scenario: Scenario, instance, hand, q_receive, forearm_id):
     from pydrake.systems.primitives import ConstantValueSource
 
@@ -296,8 +310,9 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
                                                            arm_joints=len(RECEIVER_ARM_JOINTS), proximity=proximity,
                                                            palm_normal_W=hand.frame.palm_normal,
                                                            finger_position_indices=finger_positions, palm_points_P=palm_P,
-                                                           geometry_segments=segment_of)
+                                                           geometry_segments=segment_of, hold=_hold_of(r, obj_body, plant))
     )
+    builder.Connect(controller.GetOutputPort("hold_force"), plant.get_applied_spatial_force_input_port())
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))

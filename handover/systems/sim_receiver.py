@@ -17,6 +17,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from handover.control.receiver import (
@@ -26,7 +29,9 @@ from handover.control.receiver import (
     digit_of_joint,
     finger_targets,
     gap_to_object,
+    hold_gains,
     hold_offset,
+    hold_wrench,
     is_holding,
     meet_offset,
     settle_on_contact,
@@ -58,7 +63,7 @@ class SimulatedReceiverController(LeafSystem):
                  take_W=(0.0, 0.0, 0.0), take_after_s: float = 0.3, take_duration_s: float = 0.6, arm_joints: int = 3,
                  proximity=None, reach_m: float = 0.015, meet_s: float = 0.3, palm_normal_W=(0.0, 0.0, 1.0),
                  open_reach_m: float = 0.10, finger_position_indices=None, palm_points_P=None, palm_meet_reach_m: float = 0.08,
-                 geometry_segments: dict | None = None, reach_out_after_s: float = 0.5):
+                 geometry_segments: dict | None = None, reach_out_after_s: float = 0.5, hold=None):
         """``arm_joints``: the arm's translations (x, y, z, as the station builds them).
         ``proximity``: (palm body index, hand surface points in the palm frame (P, 3),
         object body index, object surface points in its frame (N, 3)); with it, the
@@ -75,7 +80,12 @@ class SimulatedReceiverController(LeafSystem):
         ``geometry_segments``: hand geometry -> the hand joint (1..15) whose segment it is
         on, 0 for the palm (the hold needs to know the digit, the wrap the segment).
         ``reach_out_after_s``: an object held still beyond ``reach_m`` but within
-        ``open_reach_m`` for this long is reached for (the hand meets it, then closes)."""
+        ``open_reach_m`` for this long is reached for (the hand meets it, then closes).
+        ``hold``: (``HoldModel``, the object's mass (kg), its centre of mass in its frame
+        (3), its largest principal moment of inertia (kg m^2), the plant's time step (s));
+        with it (and ``proximity``) a grip that has lasted ``engage_after_s`` holds the
+        object (``HoldModel``), through the ``hold_force`` output (the plant's applied
+        spatial forces); None: the fingers' contacts alone hold it."""
         super().__init__()
         self._proximity = proximity
         self._reach_m = reach_m
@@ -101,8 +111,19 @@ class SimulatedReceiverController(LeafSystem):
         self._hold = slice(FROZEN + n + 3, FROZEN + n + 6)
         self._hold_since = FROZEN + n + 6
         self._still_since = FROZEN + n + 7
+        # The hold (``HoldModel``): since when the grip has lasted, whether it holds (1),
+        # has given (-1) or not yet (0), and the object's pose in the palm when it engaged
+        # (R row by row, then p).
+        self._engage_since, self._engaged = FROZEN + n + 8, FROZEN + n + 9
+        self._X_PO = slice(FROZEN + n + 10, FROZEN + n + 22)
         self._state = self.DeclareDiscreteState(np.concatenate([[-1.0, 0.0, -1.0, -1.0], np.full(n, np.nan), np.zeros(3),
-                                                                np.full(3, np.nan), [-1.0, -1.0]]))
+                                                                np.full(3, np.nan), [-1.0, -1.0, -1.0, 0.0],
+                                                                np.zeros(12)]))
+        self._grip_hold = hold if proximity is not None else None
+        if self._grip_hold is not None:
+            model, mass, com, inertia, time_step = self._grip_hold
+            self._hold_gains = hold_gains(mass, inertia, time_step, model)
+            self._com_O = np.asarray(com, float)
         self._reach_out_after_s = reach_out_after_s
         self._open_reach_m = open_reach_m
         self._look_m = max(reach_m, open_reach_m)  # the widest reach the grip's rules look out to
@@ -116,6 +137,8 @@ class SimulatedReceiverController(LeafSystem):
         self.DeclareVectorOutputPort("desired_state", 2 * (n + arm_joints), self._calc_desired,
                                      {self.time_ticket(), self.xd_ticket()})
         self.DeclareVectorOutputPort("holding", 1, self._calc_holding, {self.xd_ticket()})
+        self.DeclareAbstractOutputPort("hold_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+                                       self._calc_hold_force)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().CopyToVector()
@@ -156,6 +179,10 @@ class SimulatedReceiverController(LeafSystem):
             x[self._meet] = meet_offset(palm_gap if palm_gap is not None else gap, self._palm_normal_W)
         digits = {digit_of_joint(s) for s in segments}
         x[HOLDING] = 1.0 if is_holding(palm, digits) else 0.0
+        if self._grip_hold is not None:
+            self._update_hold(context, x, t)
+            if x[self._engaged] > 0:
+                x[HOLDING] = 1.0  # the grip holds it, whichever capsules touch this tick
         if x[HOLDING] > 0 and x[HELD_SINCE] < 0:
             x[HELD_SINCE] = t  # from now on the person takes the object
         if x[HOLDING] > 0 and x[self._hold_since] < 0 and t >= x[TOUCHED_AT] + self._meet_s:
@@ -167,6 +194,52 @@ class SimulatedReceiverController(LeafSystem):
             targets = self._grip.target(t, _time(x, TOUCHED_AT), _time(x, OPENED_AT))
             _, x[self._frozen] = settle_on_contact(targets, q_now, segments, x[self._frozen])
         discrete_state.get_mutable_vector().SetFromVector(x)
+
+    def _update_hold(self, context, x: np.ndarray, t: float) -> None:
+        model = self._grip_hold[0]
+        if x[self._engaged] == 0:  # not yet: a grip that lasts engages it
+            if x[HOLDING] > 0:
+                x[self._engage_since] = t if x[self._engage_since] < 0 else x[self._engage_since]
+                if t - x[self._engage_since] >= model.engage_after_s:
+                    X_WP, X_WO = self._palm_and_object_poses(context)
+                    X_PO = np.linalg.inv(X_WP) @ X_WO
+                    x[self._X_PO] = np.concatenate([X_PO[:3, :3].ravel(), X_PO[:3, 3]])
+                    x[self._engaged] = 1.0
+            else:
+                x[self._engage_since] = -1.0
+        elif x[self._engaged] > 0 and self._hold_wrench(context, x)[2]:  # pulled out of the grip: it gives
+            x[self._engaged] = -1.0
+
+    def _palm_and_object_poses(self, context) -> tuple[np.ndarray, np.ndarray]:
+        palm, _, obj, _ = self._proximity
+        poses = self._poses.Eval(context)
+        return poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
+
+    def _hold_wrench(self, context, x: np.ndarray):
+        palm, _, obj, _ = self._proximity
+        X_WP, X_WO = self._palm_and_object_poses(context)
+        v = self._velocities.Eval(context)
+        X_PO = np.eye(4)
+        X_PO[:3, :3] = x[self._X_PO][:9].reshape(3, 3)
+        X_PO[:3, 3] = x[self._X_PO][9:]
+        return hold_wrench(X_WP, v[palm].get_coeffs(), X_WO, v[obj].get_coeffs(), self._com_O, X_PO, self._hold_gains,
+                           self._grip_hold[0])
+
+    def _calc_hold_force(self, context, output) -> None:
+        x = context.get_discrete_state_vector().value()
+        if self._grip_hold is None or x[self._engaged] <= 0:
+            output.set_value([])
+            return
+        force, torque, _ = self._hold_wrench(context, x)
+        palm, _, obj, _ = self._proximity
+        X_WP, X_WO = self._palm_and_object_poses(context)
+        p_Wcm = X_WO[:3, :3] @ self._com_O + X_WO[:3, 3]
+        on_object, on_palm = ExternallyAppliedSpatialForce(), ExternallyAppliedSpatialForce()
+        on_object.body_index, on_object.p_BoBq_B = BodyIndex(obj), self._com_O
+        on_object.F_Bq_W = SpatialForce(torque, force)
+        on_palm.body_index, on_palm.p_BoBq_B = BodyIndex(palm), X_WP[:3, :3].T @ (p_Wcm - X_WP[:3, 3])
+        on_palm.F_Bq_W = SpatialForce(-torque, -force)
+        output.set_value([on_object, on_palm])
 
     def touched_at_s(self, context) -> float | None:
         """When the grip started (the object touched, or reached for); None until then."""

@@ -138,3 +138,52 @@ def test_smoothstep_scalar_path_matches_the_array_path():
     scalar = np.array([smoothstep(float(v)) for v in s])
     np.testing.assert_array_equal(scalar, smoothstep(s))
     assert smoothstep(-1.0) == 0.0 and smoothstep(2.0) == 1.0 and smoothstep(0.5) == 0.5
+
+
+def _pose(p=(0.0, 0.0, 0.0), yaw_rad=0.0) -> np.ndarray:
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    X = np.eye(4)
+    X[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    X[:3, 3] = p
+    return X
+
+
+def test_the_grip_pulls_the_object_back_to_where_it_was_held_within_a_persons_strength():
+    from handover.control.receiver import HoldModel, hold_gains, hold_wrench
+
+    model = HoldModel()
+    gains = hold_gains(0.5, 1e-3, 0.002, model)
+    k, d, k_rot, d_rot = gains
+    X_WP, X_PO = _pose((0.5, 0.0, 0.3)), _pose((0.0, 0.0, 0.04))
+    still = np.zeros(6)
+    com = np.array([0.0, 0.0, 0.01])
+    held = X_WP @ X_PO
+    force, torque, given = hold_wrench(X_WP, still, held, still, com, X_PO, gains, model)
+    assert np.allclose(force, 0.0) and np.allclose(torque, 0.0) and not given
+    # Sagged 3 mm: pulled back up by the spring.
+    force, _, given = hold_wrench(X_WP, still, held @ _pose((0.0, 0.0, -0.003)), still, com, X_PO, gains, model)
+    assert np.allclose(force, [0.0, 0.0, k * 0.003]) and not given
+    # Turned 0.1 rad about z: turned back.
+    _, torque, _ = hold_wrench(X_WP, still, held @ _pose(yaw_rad=0.1), still, com, X_PO, gains, model)
+    assert np.allclose(torque, [0.0, 0.0, -k_rot * 0.1], atol=1e-9)
+    # Dragged 1.5 cm: the grip resists with three quarters of a person's grip force, and
+    # holds on; dragged fast, no more than all of it.
+    force, _, given = hold_wrench(X_WP, still, held @ _pose((0.015, 0.0, 0.0)), still, com, X_PO, gains, model)
+    assert np.allclose(force, [-0.75 * model.max_force_n, 0.0, 0.0]) and not given
+    dragged = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    force, _, _ = hold_wrench(X_WP, still, held @ _pose((0.015, 0.0, 0.0)), dragged, com, X_PO, gains, model)
+    assert np.isclose(np.linalg.norm(force), model.max_force_n) and force[0] < 0
+    # Dragged past max_slip_m, it gives.
+    assert hold_wrench(X_WP, still, held @ _pose((0.025, 0.0, 0.0)), still, com, X_PO, gains, model)[2]
+
+
+def test_the_grips_gains_stay_within_what_the_plant_step_integrates():
+    from handover.control.receiver import HoldModel, hold_gains
+
+    model = HoldModel()
+    k, d, _, _ = hold_gains(0.5, 1e-3, 0.002, model)
+    assert np.isclose(k, model.max_force_n / model.max_slip_m) and np.isclose(d, 2 * np.sqrt(k * 0.5))
+    # A 20 g toothbrush (and its small inertia) is held as stiffly as the step allows.
+    k, d, k_rot, d_rot = hold_gains(0.02, 2e-6, 0.002, model)
+    assert np.isclose(k * 0.002**2 / 0.02, 0.25) and d * 0.002 / 0.02 <= 0.5 + 1e-12
+    assert np.isclose(k_rot * 0.002**2 / 2e-6, 0.25) and d_rot * 0.002 / 2e-6 <= 0.5 + 1e-12

@@ -75,6 +75,47 @@ def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
     assert p_end[2] > 0.05  # not on the table
 
 
+def _cup_in_an_open_palm(grip_model: str):
+    scenario = load_scenario(scenario_path("default"))
+    scenario.cameras = []
+    scenario.object.id = "cup"
+    scenario.receiver.enabled = True
+    scenario.receiver.side = "right"
+    scenario.receiver.grasp_type = "open_palm"
+    scenario.receiver.grip_model = grip_model
+    scenario.receiver.seed = next(s for s in range(100) if _palm_up(scenario, s) > 0.9)
+    station = MakeStation(scenario)
+    plant = sim_plant(station)
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    hold_station_still(station, context, scenario)
+    hand = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    cup = plant.GetBodyByName("cup_body")
+    kp = hand.keypoints_W_m
+    palm_centre = (kp[0] + kp[1] + kp[4] + kp[7] + kp[10]) / 5
+    plant.SetFreeBodyPose(plant_context, cup, RigidTransform(palm_centre + hand.frame.palm_normal * 0.035))
+    return station, simulator, context, plant, plant_context, cup
+
+
+def test_a_closed_grip_holds_the_cup_until_it_is_torn_out_of_the_hand():
+    station, simulator, context, plant, plant_context, cup = _cup_in_an_open_palm("grip")
+    hold = station.GetSubsystemByName("receiver.controller").GetOutputPort("hold_force")
+    controller_context = station.GetSubsystemByName("receiver.controller").GetMyContextFromRoot(context)
+    simulator.AdvanceTo(1.0)
+    assert len(hold.Eval(controller_context)) == 2  # on the cup, and back on the palm
+    # Torn 5 cm out of the hand (a gripper dragging it off): the grip gives.
+    X = cup.EvalPoseInWorld(plant_context)
+    plant.SetFreeBodyPose(plant_context, cup, RigidTransform(X.rotation(), X.translation() + [0.0, 0.0, 0.05]))
+    simulator.AdvanceTo(1.05)
+    assert hold.Eval(controller_context) == []
+    # With the fingers' contacts alone there is no such hold.
+    station, simulator, context, *_ = _cup_in_an_open_palm("fingers")
+    simulator.AdvanceTo(1.0)
+    controller = station.GetSubsystemByName("receiver.controller")
+    assert controller.GetOutputPort("hold_force").Eval(controller.GetMyContextFromRoot(context)) == []
+
+
 def test_the_receiver_starts_closing_when_the_object_comes_within_reach_of_its_hand():
     from handover.control.receiver import ReceiverGrip
     from handover.systems.sim_receiver import SimulatedReceiverController
