@@ -52,8 +52,10 @@ def _time(x: np.ndarray, index: int) -> float | None:
 
 class SimulatedReceiverController(LeafSystem):
     """Ports: in `query_object`, `hand_state`; out `desired_state` (to the hand's PD
-    actuators: the fingers, then the arm's three translations) and `holding` ([1.0] while
-    the object is held against the palm and fingers).
+    actuators: the fingers, then the arm's three translations), `holding` ([1.0] while
+    the object is held against the palm and fingers, or in the grip) and `hold_force`
+    (the grip's forces on the object and the palm, for the plant's applied spatial
+    forces; empty until the grip holds, see ``hold``).
 
     ``take_W`` (3, m): once the hand has held the object for ``take_after_s``, the arm
     moves the hand by this much over ``take_duration_s`` (lifting it and drawing it
