@@ -249,15 +249,16 @@ def _add_receiver_arm(plant: MultibodyPlant, instance, X_W_palm: RigidTransform,
 
 def _hold_of(receiver, obj_body, plant: MultibodyPlant):
     """The ``SimulatedReceiverController``'s ``hold``: the person's grip model with the
-    object's mass, centre of mass and largest principal moment of inertia; None when
-    the scenario's receiver holds with the fingers' contacts alone."""
+    object's mass, centre of mass and smallest principal moment of inertia (the axis the
+    explicit step limits the twist's gains by: a toothbrush turns easiest about its
+    length); None when the scenario's receiver holds with the fingers' contacts alone."""
     from handover.control.receiver import HoldModel
 
     if receiver.grip_model == "fingers":
         return None
     M = obj_body.default_spatial_inertia()
     com = M.get_com()
-    inertia = float(np.max(M.Shift(com).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
+    inertia = float(np.min(M.Shift(com).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
     return HoldModel(), float(obj_body.default_mass()), np.asarray(com, float), inertia, float(plant.time_step())
 
 

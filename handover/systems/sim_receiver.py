@@ -84,7 +84,7 @@ class SimulatedReceiverController(LeafSystem):
         ``reach_out_after_s``: an object held still beyond ``reach_m`` but within
         ``open_reach_m`` for this long is reached for (the hand meets it, then closes).
         ``hold``: (``HoldModel``, the object's mass (kg), its centre of mass in its frame
-        (3), its largest principal moment of inertia (kg m^2), the plant's time step (s));
+        (3), its smallest principal moment of inertia (kg m^2), the plant's time step (s));
         with it (and ``proximity``) a grip that has lasted ``engage_after_s`` holds the
         object (``HoldModel``), through the ``hold_force`` output (the plant's applied
         spatial forces); None: the fingers' contacts alone hold it."""

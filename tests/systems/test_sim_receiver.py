@@ -173,3 +173,25 @@ def test_an_object_held_still_a_little_way_off_is_reached_for_after_a_moment():
     assert 0.5 <= controller.touched_at_s(state) <= 0.6
     # The move to meet it: across the gap and pressing on.
     assert np.allclose(controller.meeting_move_W(state), [0.0, 0.0, 0.05 + MEET_PRESS_M], atol=1e-9)
+
+
+def test_the_grip_on_a_toothbrush_is_stable_about_its_long_axis():
+    # The hold's twist gains are capped by the object's smallest moment of inertia: about
+    # its length a 20 g toothbrush has ~1e-6 kg m^2, and gains set by its largest moment
+    # blew the simulation up (a NaN pose) once the receiver gripped it.
+    from handover.control.receiver import hold_gains
+    from handover.diagrams.station import _hold_of
+
+    scenario = load_scenario(scenario_path("default"))
+    scenario.cameras = []
+    scenario.object.id = "toothbrush"
+    scenario.receiver.enabled = True
+    station = MakeStation(scenario)
+    plant = sim_plant(station)
+    body = plant.GetBodyByName("toothbrush_body")
+    model, mass, com, inertia, dt = _hold_of(scenario.receiver, body, plant)
+    M = body.default_spatial_inertia()
+    smallest = float(np.min(M.Shift(M.get_com()).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
+    assert np.isclose(inertia, smallest) and inertia < 1e-5
+    _, _, k_rot, d_rot = hold_gains(mass, inertia, dt, model)
+    assert k_rot * dt**2 / smallest <= 0.25 + 1e-12 and d_rot * dt / smallest <= 0.5 + 1e-12
