@@ -42,28 +42,9 @@ def test_receiver_model_follows_the_hand_model(side):
 
 
 def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
-    scenario = load_scenario(scenario_path("default"))
-    scenario.cameras = []
-    scenario.object.id = "cup"
-    scenario.receiver.enabled = True
-    scenario.receiver.side = "right"
-    scenario.receiver.grasp_type = "open_palm"
-    # A palm held level enough to carry a mug (the first such seed): on a palm tilted by
-    # 30 degrees a mug slides off before anyone's fingers close.
-    scenario.receiver.seed = next(s for s in range(100) if _palm_up(scenario, s) > 0.9)
-    station = MakeStation(scenario)
-    plant = sim_plant(station)
-    simulator = Simulator(station)
-    context = simulator.get_mutable_context()
-    hold_station_still(station, context, scenario)
+    station, simulator, context, plant, plant_context, cup = _cup_in_an_open_palm("grip")
     hand = station.GetOutputPort("sim.receiver.true_hand").Eval(context)
     assert hand.frame.palm_normal[2] > 0.5  # an open palm held up
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    cup = plant.GetBodyByName("cup_body")
-    # Upright, its bottom just above the middle of the palm (wrist and knuckles).
-    kp = hand.keypoints_W_m
-    palm_centre = (kp[0] + kp[1] + kp[4] + kp[7] + kp[10]) / 5
-    plant.SetFreeBodyPose(plant_context, cup, RigidTransform(palm_centre + hand.frame.palm_normal * 0.035))
     holding = station.GetOutputPort("sim.receiver.holding")
     simulator.AdvanceTo(1.0)
     assert holding.Eval(context)[0] == 1.0, "the receiver did not close on the cup"
@@ -76,6 +57,8 @@ def test_receiver_closes_on_a_cup_placed_in_its_palm_and_holds_it_for_1_s():
 
 
 def _cup_in_an_open_palm(grip_model: str):
+    """A station whose receiver holds an open palm up, with a cup set upright just above
+    the middle of the palm (wrist and knuckles)."""
     scenario = load_scenario(scenario_path("default"))
     scenario.cameras = []
     scenario.object.id = "cup"
@@ -83,6 +66,8 @@ def _cup_in_an_open_palm(grip_model: str):
     scenario.receiver.side = "right"
     scenario.receiver.grasp_type = "open_palm"
     scenario.receiver.grip_model = grip_model
+    # A palm held level enough to carry a mug (the first such seed): on a palm tilted by
+    # 30 degrees a mug slides off before anyone's fingers close.
     scenario.receiver.seed = next(s for s in range(100) if _palm_up(scenario, s) > 0.9)
     station = MakeStation(scenario)
     plant = sim_plant(station)
