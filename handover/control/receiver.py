@@ -219,7 +219,8 @@ class HoldModel:
     one point, so they resist no twist and a flat palm carries it on a single point,
     where a person's soft finger pads and palm grip it over patches. Once a grip has lasted
     ``engage_after_s``, the hand therefore holds the object as a grip does: a stiff,
-    critically damped 6-DoF spring from the palm to the object at the pose it had then,
+    damped 6-DoF spring from the palm to the object at the pose it had then (critically
+    on its mass; the twist about its easiest axis, so that the explicit step stays stable),
     limited to what a person's grip resists, ``max_force_n`` and ``max_torque_nm``, which
     it reaches as the object is pulled ``max_slip_m`` or turned ``max_turn_rad`` out of
     place (a 1.45 kg drill sags 7 mm in it). Pulled out of place by more than

@@ -40,8 +40,10 @@ class SequencerConfig:
     grip_load_share: float = 0.8
     grip_min_force_n: float = 2.0
     grip_hold_s: float = 0.10  # for this long
-    # or pulls sideways this hard: fingers closing on the object push it by 5-12 N
-    # sideways before they hold it; a person taking it draws it 1-2 cm against the arm.
+    # or pulls it towards themselves this hard: a person taking it draws it 1-2 cm against
+    # the arm. Only the pull's share away from the robot counts (the person stands across
+    # from it: ``_away_from_robot``): fingers and a thumb closing on the object shove it
+    # 5-25 N sideways before they hold it, and letting go then drops it.
     pull_force_n: float = 15.0
     # A load taken while the hand pushes the object back along the approach by more than
     # this (beyond the weight it bears) is the hand meeting the object, or the arm stopped

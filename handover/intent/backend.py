@@ -11,8 +11,9 @@ catalogue object and a hand in the template, or a clarification question:
 * a named object the catalogue lacks -> ``not_in_catalogue`` and a question;
 * given the objects on the table, the choice is among them (a co-worker passes what is
   there): the probabilities are renormalised over them, unless the request points
-  elsewhere so strongly that it is more likely about an object that is not there; then
-  the robot says it does not see that object (``ON_TABLE_PRIOR``).
+  elsewhere so strongly that it is more likely about an object that is not there
+  (``ON_TABLE_PRIOR``), or names objects none of which is there; then the robot says it
+  does not see that object.
 """
 
 from __future__ import annotations
@@ -53,8 +54,9 @@ NONE_FITS_QUESTION = "I don't know which object you mean \u2014 could you name i
 # when P(on the table | words) >= 1/2, i.e. when their probability mass m has
 # ON_TABLE_PRIOR m >= (1 - ON_TABLE_PRIOR)(1 - m). Chosen on the intent development
 # set's "dev" split (`handover intent-bench --split dev --on-table`): 0.95 hands over the
-# object alone on the table for 98.7 % of its requests and, with one other object there
-# instead, wrongly hands that for 1.7 %; the "heldout" split gives 97.9 % and 2.4 %.
+# object alone on the table for 98.2 % of its requests and, with one other object there
+# instead, wrongly hands that for 1.6 % (with the rule for named objects below); the
+# "heldout" split gives 97.9 % and 2.4 %.
 ON_TABLE_PRIOR = 0.95
 
 
@@ -115,7 +117,11 @@ def decide(
     """
     absent_top = None
     if on_table is not None:
+        asked = dict(probs)
         probs, absent_top = ground_on_table(probs, on_table)
+        if absent_top is None and named and named.isdisjoint(on_table):
+            # The person named what they want and it is not there: never pass another.
+            absent_top = max(named, key=lambda o: asked.get(o, 0.0))
     ranked = sorted(probs.items(), key=lambda kv: -kv[1])
     (top, p1), (second, p2) = ranked[0], ranked[1]
     hand_parse = hand_parse if hand_parse is not None else parse_hand(utterance)
@@ -135,7 +141,9 @@ def decide(
         )
 
     if missing:
-        hint = f" Would the {TEMPLATE_NAMES[top]} do?" if fits and p1 >= 0.5 else f" I can pass you the {_catalogue_list()}."
+        passable = _catalogue_list() if on_table is None else _names_list(sorted(on_table))
+        could = fits and p1 >= 0.5 and absent_top is None
+        hint = f" Would the {TEMPLATE_NAMES[top]} do?" if could else f" I can pass you the {passable}." if passable else ""
         return result(clarify=f"The {missing} isn't among the objects I can pass.{hint}", not_in_catalogue=missing)
     if not fits:
         return result(clarify=NONE_FITS_QUESTION)

@@ -8,6 +8,8 @@ simulator with the same request, never reruns a model.
 
 from __future__ import annotations
 
+import inspect
+
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
@@ -18,8 +20,10 @@ from handover.types import HandObservation
 
 class IntentSystem(LeafSystem):
     """Ports: in `utterance` (Utterance), `hand_observation` (HandObservation),
-    `objects_on_table` (a tuple of catalogue ids: what the robot can pass now; left
-    unconnected or empty, any catalogue object); out `task` (IntentResult).
+    `objects_on_table` (a tuple of catalogue ids: what the robot can pass now; empty:
+    nothing; left unconnected: unknown, any catalogue object); out `task` (IntentResult).
+    A backend whose ``infer`` takes no ``on_table`` is asked without it (its answer is
+    then not grounded on the table).
 
     ``recognizer`` (a :class:`handover.intent.speech.SpeechRecognizer`) is needed only for
     audio requests. A request that cannot be understood (no wake phrase, silent audio)
@@ -34,6 +38,8 @@ class IntentSystem(LeafSystem):
         self._utterance = self.DeclareAbstractInputPort("utterance", AbstractValue.Make(Utterance()))
         self._hand = self.DeclareAbstractInputPort("hand_observation", AbstractValue.Make(HandObservation(found=False)))
         self._on_table = self.DeclareAbstractInputPort("objects_on_table", AbstractValue.Make(()))
+        # A backend written before the table was known takes no ``on_table``.
+        self._backend_takes_table = "on_table" in inspect.signature(backend.infer).parameters
         self._seq_index = self.DeclareAbstractState(AbstractValue.Make(0))  # the last request answered
         self._result_index = self.DeclareAbstractState(AbstractValue.Make(IntentResult.idle(backend.name)))
         self.DeclarePerStepUnrestrictedUpdateEvent(self._update)
@@ -58,8 +64,8 @@ class IntentSystem(LeafSystem):
             return EventStatus.DidNothing()
         observation: HandObservation = self._hand.Eval(context) if self._hand.HasValue(context) else None
         observed_hand = observation.side if observation is not None and observation.found else None
-        on_table = tuple(self._on_table.Eval(context)) if self._on_table.HasValue(context) else ()
-        result = self._infer(utterance, observed_hand, frozenset(on_table) if on_table else None)
+        on_table = frozenset(self._on_table.Eval(context)) if self._on_table.HasValue(context) else None
+        result = self._infer(utterance, observed_hand, on_table)
         self.inference_count += 1
         state.get_mutable_abstract_state(self._seq_index).set_value(utterance.seq)
         state.get_mutable_abstract_state(self._result_index).set_value(result)
@@ -82,9 +88,7 @@ class IntentSystem(LeafSystem):
         return self._ask(heard.request, observed_hand, on_table)
 
     def _ask(self, text: str, observed_hand, on_table) -> IntentResult:
-        # A backend written before the table was known takes no ``on_table``: ask it
-        # only when there is a table to ground on.
-        if on_table is None:
+        if on_table is None or not self._backend_takes_table:
             return self._backend.infer(text, observed_hand)
         return self._backend.infer(text, observed_hand, on_table=on_table)
 

@@ -42,7 +42,9 @@ from handover.control.receiver import (
 # The controller's discrete state: times (s; -1 until they happen), the holding flag, the
 # fingers' frozen targets (NaN while free), the arm's move to meet the object (3), and its
 # target once the hand holds the object and has met it (3; NaN until then) with the time
-# it was set; then since when the object has been held still a little way off the hand.
+# it was set; then since when the object has been held still a little way off the hand;
+# then the grip's (``hold``): since when a grip has lasted, whether it holds, and the
+# object's pose in the palm when it engaged (12).
 TOUCHED_AT, HOLDING, HELD_SINCE, OPENED_AT, FROZEN = 0, 1, 2, 3, 4
 
 
@@ -199,8 +201,8 @@ class SimulatedReceiverController(LeafSystem):
 
     def _update_hold(self, context, x: np.ndarray, t: float) -> None:
         model = self._grip_hold[0]
-        if x[self._engaged] == 0:  # not yet: a grip that lasts engages it
-            if x[HOLDING] > 0:
+        if x[self._engaged] == 0:  # not yet: a grip that lasts, once the hand closes, engages it
+            if x[HOLDING] > 0 and x[TOUCHED_AT] >= 0:
                 x[self._engage_since] = t if x[self._engage_since] < 0 else x[self._engage_since]
                 if t - x[self._engage_since] >= model.engage_after_s:
                     X_WP, X_WO = self._palm_and_object_poses(context)

@@ -170,6 +170,13 @@ def test_a_request_for_an_object_not_on_the_table_is_a_question(embedded, uttera
     assert r.clarify == f"I don't see the {TEMPLATE_NAMES[wanted]} here. I can pass you the {TEMPLATE_NAMES['bottle']}."
 
 
+def test_a_named_object_that_is_not_on_the_table_is_never_swapped_for_another(embedded):
+    # "glasses" names the eyeglasses; with the binoculars alone there the request would
+    # otherwise ground on them (they share much of its meaning).
+    r = embedded.infer("Hand me the bird-watching glasses, right hand.", Hand.RIGHT, on_table=frozenset({"binoculars"}))
+    assert not r.ok and r.clarify.startswith(f"I don't see the {TEMPLATE_NAMES['eyeglasses']} here.")
+
+
 def test_objects_on_the_table_must_be_in_the_catalogue(embedded):
     with pytest.raises(ValueError, match="not in the catalogue: \\['spoon'\\]"):
         embedded.infer("pass me the hammer", Hand.RIGHT, on_table=frozenset({"spoon"}))

@@ -105,9 +105,21 @@ def test_the_objects_on_the_table_reach_the_backend(embedded):
     assert system.GetOutputPort("task").Eval(context).task == "Pass the binoculars to the right hand of human"
 
 
-def test_a_backend_without_on_table_is_still_asked_when_the_table_is_unknown(setup):
+def test_a_backend_without_on_table_is_still_asked(setup):
     backend, system, context = setup  # CountingBackend.infer takes no on_table
     system.GetInputPort("utterance").FixValue(context, Utterance(seq=1, text="I need to cut this ribbon"))
     system.GetInputPort("hand_observation").FixValue(context, HandObservation(found=True, side=Hand.LEFT))
+    system.GetInputPort("objects_on_table").FixValue(context, ("bottle",))
+    system.ExecuteForcedEvents(context)  # with a table it cannot ground on: answered without it
+    assert system.GetOutputPort("task").Eval(context).object_id == "scissors" and len(backend.calls) == 1
+
+
+def test_an_empty_table_is_nothing_to_pass_not_an_unknown_one(embedded):
+    system = IntentSystem(TableAwareBackend(embedded))
+    context = system.CreateDefaultContext()
+    system.GetInputPort("utterance").FixValue(context, Utterance(seq=1, text="I need to cut this ribbon"))
+    system.GetInputPort("hand_observation").FixValue(context, HandObservation(found=True, side=Hand.LEFT))
+    system.GetInputPort("objects_on_table").FixValue(context, ())
     system.ExecuteForcedEvents(context)
-    assert system.GetOutputPort("task").Eval(context).object_id == "scissors"
+    result = system.GetOutputPort("task").Eval(context)
+    assert not result.ok and "There is nothing on the table I can pass." in result.clarify
