@@ -242,21 +242,11 @@ class HoldModel:
 
 
 def _rotation_vector(R: np.ndarray) -> np.ndarray:
-    """The axis times the angle (rad) of a rotation matrix."""
-    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(c))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = np.linalg.norm(w)
-    if s < 1e-9:
-        return np.zeros(3) if angle < 1e-6 else _rotation_vector_near_pi(R, angle)
-    return w / s * angle
+    """The axis times the angle (rad) of a rotation matrix (Drake's, exact near 0 and pi)."""
+    from pydrake.math import RotationMatrix
 
-
-def _rotation_vector_near_pi(R: np.ndarray, angle: float) -> np.ndarray:
-    axis = np.sqrt(np.clip((np.diag(R) + 1.0) / 2.0, 0.0, None))
-    k = int(np.argmax(axis))
-    axis = (R[:, k] + np.eye(3)[:, k]) / (2.0 * axis[k])
-    return axis / np.linalg.norm(axis) * angle
+    angle_axis = RotationMatrix(R).ToAngleAxis()
+    return angle_axis.axis() * angle_axis.angle()
 
 
 def hold_gains(mass_kg: float, inertia_kg_m2: float, time_step_s: float, model: HoldModel = HoldModel()

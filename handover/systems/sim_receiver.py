@@ -211,7 +211,8 @@ class SimulatedReceiverController(LeafSystem):
                     x[self._engaged] = 1.0
             else:
                 x[self._engage_since] = -1.0
-        elif x[self._engaged] > 0 and self._hold_wrench(context, x)[2]:  # pulled out of the grip: it gives
+        elif x[self._engaged] > 0 and self._hold_wrench(context, x, *self._palm_and_object_poses(context))[2]:
+            # Pulled out of the grip: it gives.
             x[self._engaged] = -1.0
 
     def _palm_and_object_poses(self, context) -> tuple[np.ndarray, np.ndarray]:
@@ -219,9 +220,8 @@ class SimulatedReceiverController(LeafSystem):
         poses = self._poses.Eval(context)
         return poses[palm].GetAsMatrix4(), poses[obj].GetAsMatrix4()
 
-    def _hold_wrench(self, context, x: np.ndarray):
+    def _hold_wrench(self, context, x: np.ndarray, X_WP: np.ndarray, X_WO: np.ndarray):
         palm, _, obj, _ = self._proximity
-        X_WP, X_WO = self._palm_and_object_poses(context)
         v = self._velocities.Eval(context)
         X_PO = np.eye(4)
         X_PO[:3, :3] = x[self._X_PO][:9].reshape(3, 3)
@@ -234,9 +234,9 @@ class SimulatedReceiverController(LeafSystem):
         if self._grip_hold is None or x[self._engaged] <= 0:
             output.set_value([])
             return
-        force, torque, _ = self._hold_wrench(context, x)
-        palm, _, obj, _ = self._proximity
         X_WP, X_WO = self._palm_and_object_poses(context)
+        force, torque, _ = self._hold_wrench(context, x, X_WP, X_WO)
+        palm, _, obj, _ = self._proximity
         p_Wcm = X_WO[:3, :3] @ self._com_O + X_WO[:3, 3]
         on_object, on_palm = ExternallyAppliedSpatialForce(), ExternallyAppliedSpatialForce()
         on_object.body_index, on_object.p_BoBq_B = BodyIndex(obj), self._com_O
