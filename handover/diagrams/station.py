@@ -39,7 +39,7 @@ from pydrake.geometry import (
     RenderEngineVtkParams,
     Role,
 )
-from pydrake.geometry import AddContactMaterial, AddRigidHydroelasticProperties
+from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, AddRigidHydroelasticProperties
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
@@ -143,6 +143,9 @@ def _make_sim_station(scenario: Scenario, meshcat: Meshcat | None) -> Diagram:
     return diagram
 
 
+TABLE_HYDROELASTIC_MODULUS_PA = 5.0e7  # a laminated top: objects sink hundredths of a millimetre
+
+
 def _apply_table(plant: MultibodyPlant, scenario: Scenario) -> None:
     sx, sy, sz = scenario.table.size_m
     cx, cy = scenario.table.center_xy_m
@@ -151,7 +154,11 @@ def _apply_table(plant: MultibodyPlant, scenario: Scenario) -> None:
     props = ProximityProperties()
     AddContactMaterial(dissipation=3.0, friction=CoulombFriction(scenario.table.friction, scenario.table.friction),
                        properties=props)
-    AddRigidHydroelasticProperties(resolution_hint=0.05, properties=props)
+    # Compliant, so that an object lies on it on a pressure patch. Rigid on rigid falls back
+    # to one contact point per pair: flat objects rocked on a corner (a knife at up to
+    # 4 rad/s) and sank 4-6 mm into the top before the pick, moving where they lay.
+    AddCompliantHydroelasticProperties(resolution_hint=0.05, hydroelastic_modulus=TABLE_HYDROELASTIC_MODULUS_PA,
+                                       properties=props)
     plant.RegisterCollisionGeometry(world, X_WT, Box(sx, sy, sz), "table", props)
     plant.RegisterVisualGeometry(world, X_WT, Box(sx, sy, sz), "table", np.array([0.62, 0.5, 0.38, 1.0]))
 

@@ -101,3 +101,30 @@ def test_the_ready_pose_is_outside_the_slow_zone_of_every_hand_the_receiver_can_
     assert np.linalg.norm(p - nearest) > MotionLimits().near_hand_radius_m
     assert arm.tcp_pose(q_home)[2, 2] < -0.99  # the tool points down at the table
     assert arm.min_distance_m(q_home) > 0.05
+
+
+@pytest.mark.parametrize("object_id", ["knife", "screwdriver"])
+def test_a_flat_object_lies_still_on_the_table(object_id):
+    # Rigid on rigid, a single contact point per pair: the knife rocked on a corner and
+    # sank 6 mm into the table top before the robot reached it.
+    import numpy as np
+    from pydrake.systems.analysis import Simulator
+
+    from handover.diagrams.station import hold_station_still, sim_plant
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = object_id
+    scenario.validate()
+    station = MakeStation(scenario)
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    hold_station_still(station, context, scenario)
+    plant = sim_plant(station)
+    body = plant.GetBodyByName(f"{object_id}_body")
+    simulator.AdvanceTo(0.5)
+    plant_context = plant.GetMyContextFromRoot(context)
+    X = body.EvalPoseInWorld(plant_context)
+    V = body.EvalSpatialVelocityInWorld(plant_context)
+    assert X.translation()[2] > -0.2e-3  # resting on the top, not in it
+    assert np.linalg.norm(X.translation()[:2] - [scenario.object.x_m, scenario.object.y_m]) < 0.2e-3
+    assert np.linalg.norm(V.rotational()) < 0.01 and np.linalg.norm(V.translational()) < 1e-3
