@@ -210,8 +210,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
             com_in_palm = X_PW.multiply(body.EvalPoseInWorld(plant_context).multiply(body.CalcCenterOfMassInBodyFrame(plant_context)))
         if (status.stage == Stage.RELEASING or status.released) and release_pose is None:
             release_pose = body.EvalPoseInWorld(plant_context)
-            points_W = release_pose.multiply(np.asarray(load_object(rec.object_id).mesh.vertices, float).T).T
-            arrival_distance = float(np.min(np.linalg.norm(points_W - receiving_point, axis=1)))
+            arrival_distance = distance_to_surface_m(load_object(rec.object_id).mesh, release_pose, receiving_point)
         if status.finished:
             break
     if status.stage == Stage.DONE:
@@ -354,6 +353,19 @@ def receiving_point_W(hand) -> np.ndarray:
     from handover.hand import palm_centre_from_keypoints
 
     return palm_centre_from_keypoints(hand.keypoints_W_m) + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
+
+
+def distance_to_surface_m(mesh, X_WO, point_W: np.ndarray) -> float:
+    """From a point to the nearest point of the object's surface (mesh in its frame O, the
+    object at X_WO): not to its nearest vertex, which on a long handle (a capsule's
+    vertices are at its ends) lies centimetres from where the surface passes."""
+    import trimesh
+
+    p_O = X_WO.inverse().multiply(np.asarray(point_W, float))[None]
+    if mesh.is_watertight and bool(mesh.contains(p_O)[0]):
+        return 0.0
+    _, distance, _ = trimesh.proximity.closest_point(mesh, p_O)
+    return float(distance[0])
 
 
 def another_object_asked_for(status, object_id: str) -> str:

@@ -211,6 +211,26 @@ def test_the_creep_in_the_grip_is_measured_from_the_end_of_the_planned_lift():
         lifted_at_s(SimpleNamespace(delivery_spans=[("close", 1.5, 1.8)]))
 
 
+def test_the_reach_check_measures_to_the_object_surface_not_its_vertices():
+    # A hammer's handle is a capsule whose mesh has vertices only at its ends: a point
+    # 2 cm above the middle of the handle is about 2 cm from the object, not 8 or more.
+    import numpy as np
+    from pydrake.math import RigidTransform
+
+    from handover.bench.handover_bench import distance_to_surface_m
+    from handover.objects import load_object
+
+    mesh = load_object("hammer").mesh
+    X_WO = RigidTransform([0.4, -0.2, 0.1])
+    handle_middle_O = np.array([-0.005, -0.0175, 0.014])  # its axis (models/objects/hammer/hammer.json)
+    above_handle_O = handle_middle_O + [0.0, 0.0, 0.014 + 0.02]
+    point_W = X_WO.multiply(above_handle_O)
+    nearest_vertex = float(np.min(np.linalg.norm(mesh.vertices - above_handle_O, axis=1)))
+    assert nearest_vertex > 0.08  # what the check used to measure
+    assert distance_to_surface_m(mesh, X_WO, point_W) == pytest.approx(0.02, abs=1e-3)
+    assert distance_to_surface_m(mesh, X_WO, X_WO.multiply(handle_middle_O)) == 0.0  # inside the handle
+
+
 def test_bench_refuses_unknown_objects_and_ablations(capsys):
     assert cli_main(["bench", "--objects", "spoon", "--trials", "1"]) == 2
     assert "spoon" in capsys.readouterr().err
