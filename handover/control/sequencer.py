@@ -272,6 +272,16 @@ class HandoverSequence:
         self.m.request += 1
         return self.m.request
 
+    def _retreat_path(self):
+        """Released at the handover pose, the person holding the object: the plan's
+        withdrawal (the fingers slide off it along the gripper's axis). Still holding it,
+        or stopped short of the pose by the hand: the retreat, the final approach reversed
+        from where the arm is."""
+        m = self.m
+        released_at_the_pose = self.status.released and not m.failed_after_pick and m.retreat_offset_s == 0.0
+        withdrawal = getattr(m.plan, "withdrawal", None)
+        return withdrawal if released_at_the_pose and withdrawal is not None else m.plan.retreat
+
     def _stopped_by_the_hand(self, tau: float, wrench: np.ndarray) -> bool:
         """On the final approach: has the hand pushed back? Then command the arm back to
         where the push began and let the retreat (that approach reversed) start there."""
@@ -450,10 +460,10 @@ class HandoverSequence:
                 self.status = replace(self.status, released=True)
                 self._enter(Stage.RETREATING, t)
         elif s == Stage.RETREATING:
-            tau = t - m.t_stage + m.retreat_offset_s
-            plan = m.plan
-            o.follow(plan.retreat, tau)
-            if tau >= plan.retreat_s + self.cfg.settle_s:
+            path = self._retreat_path()
+            tau = t - m.t_stage + (m.retreat_offset_s if path is m.plan.retreat else 0.0)
+            o.follow(path, tau)
+            if tau >= path.end_time() + self.cfg.settle_s:
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
         return o
 

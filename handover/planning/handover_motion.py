@@ -51,6 +51,10 @@ class HandoverMotionConfig:
     # The carry's inertia dies out at the flange within 0.1 s; then the sequencer reads
     # the load at rest over the pause's last SequencerConfig.touch_baseline_s.
     settle_before_hand_s: float = 0.2
+    # After the release the fingers back off this far along the gripper's axis before the
+    # arm turns for home: past the pads' 45 mm length from a grasp at their middle, 3.75 cm
+    # clear of where they held the object.
+    withdraw_distance_m: float = 0.06
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
@@ -59,7 +63,7 @@ class HandoverMotionConfig:
 FINAL_APPROACH_SPEED_SHARE = 0.96
 
 # The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
-TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home")
+TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home", "withdrawal")
 
 
 @dataclass
@@ -79,6 +83,12 @@ class HandoverMotionPlan:
     min_clearance_m: float
     max_tcp_speed_near_hand_m_s: float
     fingers_swapped: bool = False  # the grasp taken with the fingers swapped (see FINGERS_SWAPPED)
+    # After a release at the handover pose: the fingers slid off the object along the
+    # gripper's own axis, then home (``withdrawal_from_the_object``); None where that could
+    # not be planned (``withdrawal_failed`` says why), and the retreat is used.
+    withdrawal: PiecewisePolynomial | None = None
+    withdrawal_spans: list[tuple[str, float, float]] | None = None
+    withdrawal_failed: str = ""  # why there is no withdrawal
 
     @property
     def delivery_s(self) -> float:
@@ -170,6 +180,29 @@ def plan_return_home(arm_carry: ArmModel, q_from: np.ndarray, q_home: np.ndarray
             return [reversed_segment(carried, "return home: the carry reversed"), home_from(q_lift)]
         except PlanningError:
             raise direct from None
+
+
+def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
+                               limits: MotionLimits, hand_center_W, distance_m: float) -> list[Segment] | str:
+    """After the release, the person holding the object where it was handed over: the
+    fingers slide off it straight back along the gripper's own axis, the one line on which
+    open fingers cannot catch it between them, then the arm goes home clear of the hand,
+    the forearm and the object. The retreat instead runs the final approach backwards,
+    which came in along the palm's normal: an open finger then swept sideways into the
+    object (a cup dragged 15 cm out of the receiver's grip at 20 N). Where either part
+    cannot be planned, why not (the retreat is used then). ``arm_empty``: the robot with the
+    hand and forearm as obstacles; ``arm_by_object`` (made when needed): with the object
+    too, where it was handed over."""
+    try:
+        # (Each pose's IK unconstrained, the whole line then checked densely for clearance:
+        # with a distance constraint SNOPT failed on lines that clear everything by 4 cm.)
+        out = plan_straight(arm_empty, "withdraw the fingers", q_handover, backed_off(X_WG_handover, distance_m), limits,
+                            tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+        q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
+        home = plan_transit(arm_by_object(), "return home", q_out, q_home, limits)
+    except PlanningError as e:
+        return f"{e.segment}: {e.reason}"
+    return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
 
 
 def plan_handover_motion(
@@ -360,10 +393,20 @@ def plan_handover_motion(
     home_segments = [limit_speed_near(arm_carry, seg, hand_center_W, lim) for seg in home_segments]
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
+    t0 = time.perf_counter()
+    withdrawal_segments = withdrawal_from_the_object(
+        arm_empty, lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common),
+        X_WG_handover, q_handover, q_home, lim, hand_center_W, config.withdraw_distance_m)
+    timings["withdrawal"] = time.perf_counter() - t0
+    withdrawal, withdrawal_spans, withdrawal_failed = None, None, ""
+    if isinstance(withdrawal_segments, str):
+        withdrawal_failed, withdrawal_segments = withdrawal_segments, []
+    else:
+        withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
-    moves = segments + [back, *home_segments]
+    moves = segments + [back, *home_segments, *withdrawal_segments]
     near_speed = max(s.max_tcp_speed_near_hand_m_s for s in moves)
     clearances = [s.min_clearance_m for s in moves if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
@@ -372,4 +415,5 @@ def plan_handover_motion(
         t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=X_WG_handover,
         planning_s=timings, min_clearance_m=min(clearances) if clearances else float("nan"),
         max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
+        withdrawal=withdrawal, withdrawal_spans=withdrawal_spans, withdrawal_failed=withdrawal_failed,
     )

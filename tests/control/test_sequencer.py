@@ -281,6 +281,35 @@ def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retre
     assert np.allclose(_plan().retreat.value(seq.m.retreat_offset_s).ravel(), stop_q, atol=1e-9)
 
 
+def _with_withdrawal(plan):
+    """The plan with a withdrawal after the release: from Q1 out to 1.2 Q1, then home."""
+    plan.withdrawal = PiecewisePolynomial.FirstOrderHold([0.0, 0.3, 1.3], np.column_stack([Q1, 1.2 * Q1, Q0]))
+    return plan
+
+
+def test_released_at_the_handover_pose_the_arm_withdraws_along_the_planned_withdrawal():
+    seq, _ = _run(Script(weight_taken_at=3.0, plan=_with_withdrawal(_plan())))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    assert seq._retreat_path() is seq.m.plan.withdrawal
+    assert np.allclose(seq.out.q_command, Q0)
+
+
+def test_still_holding_the_object_or_stopped_short_the_arm_takes_the_reversed_approach():
+    seq, _ = _run(Script(weight_taken_at=None, plan=_with_withdrawal(_plan())))  # never taken: taken back
+    assert seq.status.stage == Stage.FAILED and seq._retreat_path() is seq.m.plan.retreat
+
+    class HandInTheWay(Script):
+        def inputs(self, seq, t, q):
+            x = super().inputs(seq, t, q)
+            if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage >= 0.85:
+                x.wrench = x.wrench + np.array([-30.0, 0.0, 0.0, 0, 0, 0])
+            return x
+
+    seq, _ = _run(HandInTheWay(weight_taken_at=3.0, plan=_with_withdrawal(_plan())))
+    assert seq.status.stage == Stage.DONE and seq.m.touched_early_s is not None
+    assert seq._retreat_path() is seq.m.plan.retreat  # the withdrawal starts at the pose it never reached
+
+
 def test_a_jolt_at_the_start_of_the_approach_is_not_taken_for_the_hand():
     class Jolt(Script):
         def inputs(self, seq, t, q):

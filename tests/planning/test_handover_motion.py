@@ -49,6 +49,32 @@ def test_a_pick_whose_approach_runs_the_gripper_into_the_object_is_refused_befor
     assert e.value.segment == "approach the object" and "mm into the world" in e.value.reason
 
 
+def test_after_the_release_the_fingers_slide_off_along_the_gripper_axis_then_go_home(handover):
+    # The retreat runs the final approach backwards (it came in along the palm's normal);
+    # with the person holding the object, that swept an open finger into it.
+    from handover.planning.arm_model import ArmModel
+
+    obj, imagined, real, sel = handover
+    plan = _plan(obj, imagined, real, sel, sel.grasp.X_OG)
+    assert plan.withdrawal is not None
+    names = [n for n, _, _ in plan.withdrawal_spans]
+    assert names == ["withdraw the fingers", "return home"]
+    arm = ArmModel("inward")
+    w = plan.withdrawal
+    assert np.allclose(w.value(0.0).ravel(), plan.q_handover, atol=1e-9)  # from where the delivery ends
+    assert np.allclose(w.value(w.end_time()).ravel(), HOME_JOINT_POSITIONS_RAD, atol=1e-6)
+    X0 = arm.tcp_pose(plan.q_handover)
+    end_out = plan.withdrawal_spans[0][2]
+    for t in np.linspace(0.0, end_out, 7):
+        X = arm.tcp_pose(w.value(t).ravel())
+        # Along -z_G only (the orientation held): the pads slide off along their length.
+        back = X0[:3, 3] - X[:3, 3]
+        assert np.linalg.norm(back - (back @ X0[:3, 2]) * X0[:3, 2]) < 2e-3  # sideways: well inside the 10 mm the open pads clear
+        assert np.allclose(X[:3, :3], X0[:3, :3], atol=0.02)  # about 1 degree: the IK tolerance
+    out = X0[:3, 3] - arm.tcp_pose(w.value(end_out).ravel())[:3, 3]
+    assert out @ X0[:3, 2] == pytest.approx(0.06, abs=1e-3)
+
+
 def _span_s(plan, name):
     return next(b - a for n, a, b in plan.delivery_spans if n == name)
 
