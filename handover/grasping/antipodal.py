@@ -208,6 +208,24 @@ def _lift_clear_of_support(X_OG: np.ndarray, X_SO: np.ndarray, gripper: GripperG
     return X_OG
 
 
+LEVELLING_MIN_TILT = math.sin(math.radians(3.0))  # closer to level than this: already level
+LEVELLING_MAX_TILT = math.sin(math.radians(35.0))  # steeper: a face the pads would not meet level
+
+
+def _with_levelled_closings(origins: np.ndarray, closing: np.ndarray, up_O: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The seeds' lines (origin, closing axis), each followed by the same line turned
+    level with the support (up ``up_O``, object frame) where it is tilted between
+    ``LEVELLING_MIN_TILT`` and ``LEVELLING_MAX_TILT``; whether the pads then hold is
+    judged like any grasp's."""
+    tilt = closing @ up_O
+    turn = (np.abs(tilt) > LEVELLING_MIN_TILT) & (np.abs(tilt) < LEVELLING_MAX_TILT)
+    level = closing[turn] - tilt[turn, None] * up_O
+    level /= np.linalg.norm(level, axis=1, keepdims=True)
+    # Interleaved (a seed, its level line, the next seed ...): the seeds used first keep both.
+    order = np.argsort(np.concatenate([2 * np.arange(len(closing)), 2 * np.flatnonzero(turn) + 1]), kind="stable")
+    return np.concatenate([origins, origins[turn]])[order], np.concatenate([closing, level])[order]
+
+
 def _count(reasons: dict[str, int], why: np.ndarray) -> None:
     for r, n in Counter(why.tolist()).items():
         reasons[r] = reasons.get(r, 0) + n
@@ -225,17 +243,24 @@ def sample_antipodal_grasps(
     pool = rng.choice(len(P), size=min(config.num_seed_pool, len(P)), replace=False)
     # Closing axis against the seed normal; centre midway to the far side of the object
     # along that line (the outermost point within 3 mm of it).
+    origins, closing = P[pool], -N[pool]
+    if X_SO is not None:
+        # On a support, each seed also closes level with it (when its normal is near
+        # level): both fingertips then reach equally low. Tilted with the sampled normal,
+        # the lower fingertip meets the table first, and a thin part lying on it (a
+        # screwdriver's shaft) is held at the very tips of the pads, where it squeezed out.
+        origins, closing = _with_levelled_closings(origins, closing, np.asarray(X_SO, float)[2, :3])
     # The line's depth is a lower bound of the width the pads meet: seeds deeper than the
     # open fingers cannot fit, so the candidates are spent on the first seeds that do.
-    depth = grasp_kernel.line_depths(np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(P[pool], dtype=float),
-                                     np.ascontiguousarray(-N[pool], dtype=float), 0.003)
+    depth = grasp_kernel.line_depths(np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(origins, dtype=float),
+                                     np.ascontiguousarray(closing, dtype=float), 0.003)
     fits = depth < gripper.max_width_m
     fitting = np.flatnonzero(fits)
-    # The pool's seeds up to the last one used are the ones judged (and counted below).
-    evaluated = len(pool) if len(fitting) < config.num_seed_points else int(fitting[config.num_seed_points - 1]) + 1
+    # The seeds' lines up to the last one used are the ones judged (and counted below).
+    evaluated = len(fits) if len(fitting) < config.num_seed_points else int(fitting[config.num_seed_points - 1]) + 1
     seeds_idx = fitting[: config.num_seed_points]
-    closing, depth = -N[pool[seeds_idx]], depth[seeds_idx]
-    centers = P[pool[seeds_idx]] + closing * (depth / 2)[:, None]
+    closing, depth = closing[seeds_idx], depth[seeds_idx]
+    centers = origins[seeds_idx] + closing * (depth / 2)[:, None]
     # Approach directions perpendicular to the closing axis.
     helper = np.where(np.abs(closing[:, 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
     u = np.cross(closing, helper)

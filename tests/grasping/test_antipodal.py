@@ -59,6 +59,26 @@ def test_table_picks_keep_the_gripper_above_the_table():
         assert g.X_OG[2, 2] <= 0.3
 
 
+def test_a_thin_shaft_on_the_table_is_held_level_low_on_the_pads_not_at_their_tips():
+    # A closing axis tilted with the sampled normal drops the outer fingertip onto the table
+    # first: a screwdriver's 6 mm shaft was then held 3 mm from the pads' ends and squeezed out.
+    obj = load_object("screwdriver")
+    cloud = obj.sample_point_cloud(1024, 0)
+    gripper = GripperGeometry.for_mounting("inward")
+    config = GraspSearchConfig(num_seed_points=400, num_approach_angles=8, max_approach_up_component=0.3)
+    grasps, _ = sample_antipodal_grasps(cloud, gripper, config, X_SO=np.eye(4))
+    shaft = [g for g in grasps if g.width_m < 0.008]  # the 6 mm shaft, not the 14 mm ferrule
+
+    def inset_m(g):  # the contacts' least height above the pads' free end, along the approach
+        tips = g.X_OG[:3, 3] + g.X_OG[:3, 2] * gripper.pad_half_z_m
+        return float(np.min((tips - g.contact_points_O_m) @ g.X_OG[:3, 2]))
+
+    level = [inset_m(g) for g in shaft if abs(g.X_OG[2, 0]) < 1e-6]
+    tilted = [inset_m(g) for g in shaft if abs(g.X_OG[2, 0]) >= 1e-6]
+    assert level and max(level) >= 0.008
+    assert not tilted or max(tilted) < max(level)
+
+
 def test_evaluation_rejects_a_grasp_through_the_object():
     cloud = _box_cloud([0.03, 0.03, 0.2])
     X = np.eye(4)
