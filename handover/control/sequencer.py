@@ -51,6 +51,10 @@ class SequencerConfig:
     # the flange carries as a grip does, and letting go then drops it.
     push_tolerance_n: float = 4.0
     pull_max_press_n: float = 1.0  # the reading's noise at rest: more than this down is a push
+    # The load taken off the flange with the object drawn this hard towards the person is a
+    # take, whatever the push along the approach (a person lifting it from a gripper that
+    # came down onto their hand).
+    lift_and_draw_force_n: float = 8.0
     # Opening before the retreat: the fingers clear the object by this much a side, or the
     # gripper is fully open, or this long has passed (the retreat drags pads that still
     # brush the object out of the receiver's hand).
@@ -440,7 +444,11 @@ class HandoverSequence:
                 z_G = np.asarray(m.plan.X_WG_handover, float)[:3, 2]
                 excess = change - np.array([0.0, 0.0, min(max(change[2], 0.0), weight)])
                 pushed = float(-excess @ z_G) > self.cfg.push_tolerance_n
-                taken = (change[2] >= threshold and not pushed) or pulled
+                # Lifted and drawn towards the person at once is a grip taking it, even where
+                # the lift runs back along a downward approach: a hand pressing from below
+                # only pushes, it does not draw the object to the person.
+                drawn = float(change[:2] @ _away_from_robot(m.plan.X_WG_handover)) >= self.cfg.lift_and_draw_force_n
+                taken = (change[2] >= threshold and (not pushed or drawn)) or pulled
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

@@ -202,6 +202,32 @@ def test_fingers_pushing_the_object_sideways_or_down_are_not_a_pull():
     assert seq.status.stage == Stage.DONE and seq.status.released
 
 
+def _approach_from_above(plan):
+    """The plan with the gripper come down onto the hand (its approach axis pointing down)."""
+    X = np.array(plan.X_WG_handover, float)
+    X[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    plan.X_WG_handover = X
+    return plan
+
+
+def test_a_hand_lifting_the_object_up_a_downward_approach_has_taken_it_only_if_it_draws_it_too():
+    # The gripper came down onto the hand: the person lifting the object from it pushes back
+    # along the approach, as a hand pressing from below does. Drawn towards them as well
+    # (the simulated receiver: 21 N up and 13 N towards itself), it is a take.
+    lifted = _towards_the_person(10.0)
+    lifted[2] = 20.0
+    script = _ReceiverAtWork(lifted)
+    script.plan = _approach_from_above(_plan())
+    seq, _ = _run(script)
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    # Pushed up alone, nothing drawn: a hand pressing from below, not a grip. Letting go
+    # would drop it.
+    script = _ReceiverAtWork([0.0, 0.0, 20.0])
+    script.plan = _approach_from_above(_plan())
+    seq, _ = _run(script)
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+
+
 class _PushedOnTheCarry(Script):
     """The tool's own load as the flange reads it (the gripper's 11.8 N at rest, and the
     0.6 kg object's weight once gripped), and a downward push of ``push_n`` between the
