@@ -283,7 +283,7 @@ class HandoverSequence:
         from where the arm is."""
         m = self.m
         released_at_the_pose = self.status.released and not m.failed_after_pick and m.retreat_offset_s == 0.0
-        withdrawal = getattr(m.plan, "withdrawal", None)
+        withdrawal = m.plan.withdrawal
         return withdrawal if released_at_the_pose and withdrawal is not None else m.plan.retreat
 
     def _stopped_by_the_hand(self, tau: float, wrench: np.ndarray) -> bool:
@@ -437,8 +437,8 @@ class HandoverSequence:
                 # press the object down: fingers closing on it from above push it sideways
                 # and down at once, and letting go then drops it out of the hand.
                 change = w - m.wrench_base
-                pulled = (float(change[:2] @ _away_from_robot(m.plan.X_WG_handover)) >= max(self.cfg.pull_force_n, weight)
-                          and change[2] >= -self.cfg.pull_max_press_n)
+                towards_person = float(change[:2] @ _away_from_robot(m.plan.X_WG_handover))
+                pulled = towards_person >= max(self.cfg.pull_force_n, weight) and change[2] >= -self.cfg.pull_max_press_n
                 # A push back along the approach beyond the weight it bears is the hand
                 # meeting the object (or the arm stopped by it), not a grip taking it.
                 z_G = np.asarray(m.plan.X_WG_handover, float)[:3, 2]
@@ -447,7 +447,7 @@ class HandoverSequence:
                 # Lifted and drawn towards the person at once is a grip taking it, even where
                 # the lift runs back along a downward approach: a hand pressing from below
                 # only pushes, it does not draw the object to the person.
-                drawn = float(change[:2] @ _away_from_robot(m.plan.X_WG_handover)) >= self.cfg.lift_and_draw_force_n
+                drawn = towards_person >= self.cfg.lift_and_draw_force_n
                 taken = (change[2] >= threshold and (not pushed or drawn)) or pulled
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start

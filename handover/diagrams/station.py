@@ -39,7 +39,7 @@ from pydrake.geometry import (
     RenderEngineVtkParams,
     Role,
 )
-from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, AddRigidHydroelasticProperties
+from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (

@@ -183,25 +183,22 @@ def plan_return_home(arm_carry: ArmModel, q_from: np.ndarray, q_home: np.ndarray
 
 
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
-                               limits: MotionLimits, hand_center_W, distance_m: float) -> list[Segment] | str:
+                               limits: MotionLimits, hand_center_W, distance_m: float) -> list[Segment]:
     """After the release, the person holding the object where it was handed over: the
     fingers slide off it straight back along the gripper's own axis, the one line on which
     open fingers cannot catch it between them, then the arm goes home clear of the hand,
     the forearm and the object. The retreat instead runs the final approach backwards,
     which came in along the palm's normal: an open finger then swept sideways into the
-    object (a cup dragged 15 cm out of the receiver's grip at 20 N). Where either part
-    cannot be planned, why not (the retreat is used then). ``arm_empty``: the robot with the
+    object (a cup dragged 15 cm out of the receiver's grip at 20 N). Raises
+    ``PlanningError`` where either part cannot be planned. ``arm_empty``: the robot with the
     hand and forearm as obstacles; ``arm_by_object`` (made when needed): with the object
     too, where it was handed over."""
-    try:
-        # (Each pose's IK unconstrained, the whole line then checked densely for clearance:
-        # with a distance constraint SNOPT failed on lines that clear everything by 4 cm.)
-        out = plan_straight(arm_empty, "withdraw the fingers", q_handover, backed_off(X_WG_handover, distance_m), limits,
-                            tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
-        q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
-        home = plan_transit(arm_by_object(), "return home", q_out, q_home, limits)
-    except PlanningError as e:
-        return f"{e.segment}: {e.reason}"
+    # (Each pose's IK unconstrained, the whole line then checked densely for clearance: with
+    # a distance constraint SNOPT failed on lines that clear everything by 4 cm.)
+    out = plan_straight(arm_empty, "withdraw the fingers", q_handover, backed_off(X_WG_handover, distance_m), limits,
+                        tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+    q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
+    home = plan_transit(arm_by_object(), "return home", q_out, q_home, limits)
     return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
 
 
@@ -394,15 +391,15 @@ def plan_handover_motion(
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
     t0 = time.perf_counter()
-    withdrawal_segments = withdrawal_from_the_object(
-        arm_empty, lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common),
-        X_WG_handover, q_handover, q_home, lim, hand_center_W, config.withdraw_distance_m)
-    timings["withdrawal"] = time.perf_counter() - t0
-    withdrawal, withdrawal_spans, withdrawal_failed = None, None, ""
-    if isinstance(withdrawal_segments, str):
-        withdrawal_failed, withdrawal_segments = withdrawal_segments, []
-    else:
+    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
+    try:
+        withdrawal_segments = withdrawal_from_the_object(
+            arm_empty, lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common),
+            X_WG_handover, q_handover, q_home, lim, hand_center_W, config.withdraw_distance_m)
         withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
+    except PlanningError as e:  # the retreat serves instead
+        withdrawal_failed = f"{e.segment}: {e.reason}"
+    timings["withdrawal"] = time.perf_counter() - t0  # the withdrawal and the way home from it
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.

@@ -25,7 +25,7 @@ def _plan():
     X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
     X_WG[:3, 3] = tcp_position_W(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
-                           t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG)
+                           t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG, withdrawal=None)
 
 
 class Script:
