@@ -40,6 +40,14 @@ class SequencerConfig:
     grip_load_share: float = 0.8
     grip_min_force_n: float = 2.0
     grip_hold_s: float = 0.10  # for this long
+    # and no sooner than this after the hand first moved the object (the reading
+    # ``grip_touch_force_n`` off the load at rest): a grip takes time to form, and a hand
+    # meeting the object presses on it before its fingers close. A fingertip pushing a bowl
+    # up 5 N bore all its weight 0.2 s after the touch, and the gripper let go into a hand
+    # still closing (the simulated receiver's fingers close over 0.8 s). Over three seeds
+    # of `handover bench`, 0.5 s handed over 16 objects that had been dropped and lost 6.
+    grip_forming_s: float = 0.5
+    grip_touch_force_n: float = 2.0
     # or pulls it towards themselves this hard: a person taking it draws it 1-2 cm against
     # the arm. Only the pull's share away from the robot counts (the person stands across
     # from it: ``_away_from_robot``): fingers and a thumb closing on the object shove it
@@ -164,6 +172,7 @@ class _Memory:
     approach_samples: list = field(default_factory=list)
     retreat_offset_s: float = 0.0  # where the retreat starts: later when the hand stopped the approach
     t_touch_start: float | None = None
+    t_hand_touched: float | None = None  # waiting: when the hand first moved the object
     wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
 
     @property
@@ -402,7 +411,7 @@ class HandoverSequence:
                            Failure.SLIPPED)
                 return o
             if self._stopped_by_the_hand(tau, x.wrench) or tau >= plan.delivery_s:
-                m.wrench_samples, m.wrench_base = [], None
+                m.wrench_samples, m.wrench_base, m.t_hand_touched = [], None, None
                 self._enter(Stage.WAITING_FOR_GRIP, t)
         elif s == Stage.WAITING_FOR_GRIP:
             tau = t - m.t_stage
@@ -448,7 +457,10 @@ class HandoverSequence:
                 # the lift runs back along a downward approach: a hand pressing from below
                 # only pushes, it does not draw the object to the person.
                 drawn = towards_person >= self.cfg.lift_and_draw_force_n
-                taken = (change[2] >= threshold and (not pushed or drawn)) or pulled
+                if m.t_hand_touched is None and float(np.linalg.norm(change)) >= self.cfg.grip_touch_force_n:
+                    m.t_hand_touched = t
+                formed = m.t_hand_touched is not None and t - m.t_hand_touched >= self.cfg.grip_forming_s
+                taken = formed and ((change[2] >= threshold and (not pushed or drawn)) or pulled)
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from handover.control.sequencer import HandoverSequence, SequencerInputs
+from handover.control.sequencer import HandoverSequence, SequencerConfig, SequencerInputs
 from handover.planning.ur5e_ik import tcp_position_W
 from handover.types import Failure, HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
 
@@ -178,6 +178,34 @@ def test_a_hand_pushing_the_object_back_along_the_approach_has_not_taken_it():
     # Pressing on lightly while it takes the weight (a hold) is a take.
     seq, _ = _run(_ReceiverAtWork([-2.0, 0.0, 5.9]))
     assert seq.status.stage == Stage.DONE and seq.status.released
+
+
+class _PressedThenLet(_ReceiverAtWork):
+    """The hand bears the load from ``since_s`` after the arrival, for ``for_s``, then the
+    arm carries it again (a fingertip that pushed the object up and slid off it)."""
+
+    def __init__(self, force_at_hand, since_s=0.3, for_s=np.inf):
+        super().__init__(force_at_hand, since_s)
+        self.for_s = for_s
+
+    def inputs(self, seq, t, q):
+        x = super().inputs(seq, t, q)
+        if seq.status.stage == Stage.WAITING_FOR_GRIP and t - seq.m.t_stage >= self.since_s + self.for_s:
+            x.wrench = x.wrench - np.concatenate([self.force_at_hand, np.zeros(3)])
+        return x
+
+
+def test_the_gripper_lets_go_only_once_a_grip_has_had_time_to_form():
+    cfg = SequencerConfig()
+    # A fingertip pushing the object up bears its whole weight for 0.3 s, then slides off:
+    # the load was taken for longer than ``grip_hold_s``, but no grip formed that soon.
+    seq, _ = _run(_PressedThenLet([0.0, 0.0, 5.9], for_s=0.3))
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    # Borne on, the object is let go, no sooner than the grip takes to form.
+    seq, _ = _run(_PressedThenLet([0.0, 0.0, 5.9]))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    waited = seq.status.stage_times_s["releasing"] - seq.status.stage_times_s["waiting_for_grip"]
+    assert 0.3 + cfg.grip_forming_s <= waited < 0.3 + cfg.grip_forming_s + cfg.grip_hold_s + 0.05
 
 
 def _towards_the_person(force_n: float, sideways_n: float = 0.0, down_n: float = 0.0) -> list[float]:
