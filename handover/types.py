@@ -370,7 +370,9 @@ class HandoverStatus(SharedValue):
     """Where a handover stands: the stage, and once it has failed, at which stage and why.
     ``stage_times_s`` holds the simulated (or wall, on hardware) time each stage began;
     ``compute_s`` the wall time each computing stage took; ``released`` whether the
-    gripper let go of the object in the receiver's hand."""
+    gripper let go of the object in the receiver's hand; ``stopped_short_s`` how far (in
+    the plan's time) short of the handover pose the hand stopped the final approach, None
+    where it did not."""
 
     stage: Stage = Stage.LISTENING
     failed_stage: Stage | None = None
@@ -381,6 +383,7 @@ class HandoverStatus(SharedValue):
     task: str = ""
     object_id: str = ""
     released: bool = False
+    stopped_short_s: float | None = None
 
     @property
     def finished(self) -> bool:

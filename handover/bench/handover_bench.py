@@ -79,6 +79,9 @@ class EpisodeRecord:
     times_s: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
     planning_s: dict = field(default_factory=dict)  # a planned episode's: "models", "ik", each of TRAJECTORIES, "total"
+    # Why the plan has no withdrawal after the release, so the arm would run the final
+    # approach backwards (the plan's ``withdrawal_failed``); empty when it has one.
+    withdrawal_failed: str = ""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -241,6 +244,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
     if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
         rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
+        rec.withdrawal_failed = answer.plan.withdrawal_failed
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     # The simulation's own speed: simulated seconds per wall second of the loop, less the
     # stages' computation inside it (intent, imagination, selection, planning; the hand
@@ -255,6 +259,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
                   # checks are): held at all before the release, at the release, as the arm left.
                   **receiver_held.as_checks(),
                   "object_com_in_palm_at_arrival_m": None if com_in_palm is None else [float(v) for v in com_in_palm]}
+    rec.checks["stopped_short_s"] = status.stopped_short_s  # the hand stopped the final approach this short
 
     # The first check failed, in the order of the module docstring.
     failed = status.stage == Stage.FAILED

@@ -63,6 +63,12 @@ class SequencerConfig:
     # take, whatever the push along the approach (a person lifting it from a gripper that
     # came down onto their hand).
     lift_and_draw_force_n: float = 8.0
+    # A lift that still bears the load this long after the hand first moved the object is
+    # the receiver's, though it pushes back along a downward approach: a hand meeting the object
+    # presses on it until its fingers have closed, then lifts it. A receiver holding light
+    # eyeglasses lifted them 24 N from a gripper that had come down onto its hand, drew
+    # them only 6 N, and the arm took them back after 6 s. (Seeds 1-3: 4 gained, 1 lost.)
+    lift_taken_after_s: float = 1.0
     # Opening before the retreat: the fingers clear the object by this much a side, or the
     # gripper is fully open, or this long has passed (the retreat drags pads that still
     # brush the object out of the receiver's hand).
@@ -318,6 +324,7 @@ class HandoverSequence:
         back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
         self.out.hold(self.m.plan.delivery.value(back_to).ravel())
         m.retreat_offset_s = span[1] - back_to
+        self.status = replace(self.status, stopped_short_s=m.retreat_offset_s)
         return True
 
     # ------------------------------------------------------------------ the machine
@@ -452,15 +459,20 @@ class HandoverSequence:
                 # meeting the object (or the arm stopped by it), not a grip taking it.
                 z_G = np.asarray(m.plan.X_WG_handover, float)[:3, 2]
                 excess = change - np.array([0.0, 0.0, min(max(change[2], 0.0), weight)])
-                pushed = float(-excess @ z_G) > self.cfg.push_tolerance_n
+                push = float(-excess @ z_G)
+                pushed = push > self.cfg.push_tolerance_n
+                # Of that push, what the lift explains (the gripper came down onto the hand).
+                pushed_besides_lift = push - max(excess[2], 0.0) * max(-z_G[2], 0.0) > self.cfg.push_tolerance_n
                 # Lifted and drawn towards the person at once is a grip taking it, even where
                 # the lift runs back along a downward approach: a hand pressing from below
                 # only pushes, it does not draw the object to the person.
                 drawn = towards_person >= self.cfg.lift_and_draw_force_n
                 if m.t_hand_touched is None and float(np.linalg.norm(change)) >= self.cfg.grip_touch_force_n:
                     m.t_hand_touched = t
-                formed = m.t_hand_touched is not None and t - m.t_hand_touched >= self.cfg.grip_forming_s
-                taken = formed and ((change[2] >= threshold and (not pushed or drawn)) or pulled)
+                since_touch = t - m.t_hand_touched if m.t_hand_touched is not None else -np.inf
+                lifted_on = since_touch >= self.cfg.lift_taken_after_s and not pushed_besides_lift
+                taken = since_touch >= self.cfg.grip_forming_s and (
+                    (change[2] >= threshold and (not pushed or drawn or lifted_on)) or pulled)
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start
                     if t - m.t_grip_start >= self.cfg.grip_hold_s:

@@ -182,6 +182,21 @@ def plan_return_home(arm_carry: ArmModel, q_from: np.ndarray, q_home: np.ndarray
             raise direct from None
 
 
+def _towards_base(X_WG: np.ndarray, moves_m=((0.15, 0.10), (0.10, 0.0), (0.0, 0.08))) -> list[np.ndarray]:
+    """The gripper pose moved horizontally towards the robot's base (the world origin) and
+    up, by each (towards, up) of ``moves_m``: detour waypoints within the arm's reach."""
+    X_WG = np.asarray(X_WG, float)
+    p = X_WG[:2, 3]
+    towards = -p / max(float(np.linalg.norm(p)), 1e-6)
+    out = []
+    for along, up in moves_m:
+        X = X_WG.copy()
+        X[:2, 3] += along * towards
+        X[2, 3] += up
+        out.append(X)
+    return out
+
+
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
                                limits: MotionLimits, hand_center_W, distance_m: float) -> list[Segment]:
     """After the release, the person holding the object where it was handed over: the
@@ -198,7 +213,13 @@ def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover
     out = plan_straight(arm_empty, "withdraw the fingers", q_handover, backed_off(X_WG_handover, distance_m), limits,
                         tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
     q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
-    home = plan_transit(arm_by_object(), "return home", q_out, q_home, limits)
+    # Home straight, or over a detour when that does not converge: from where the fingers
+    # came off, drawn back towards the robot's base and up (straight up or further along
+    # the gripper's axis is often out of the arm's reach there).
+    arm = arm_by_object()
+    home = plan_transit(arm, "return home", q_out, q_home, limits,
+                        via_candidates=lambda: (None, *_waypoints(arm, _towards_base(backed_off(X_WG_handover, distance_m)), q_out,
+                                                                  0.0)))
     return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
 
 

@@ -248,12 +248,20 @@ def test_a_hand_lifting_the_object_up_a_downward_approach_has_taken_it_only_if_i
     script.plan = _approach_from_above(_plan())
     seq, _ = _run(script)
     assert seq.status.stage == Stage.DONE and seq.status.released
-    # Pushed up alone, nothing drawn: a hand pressing from below, not a grip. Letting go
-    # would drop it.
-    script = _ReceiverAtWork([0.0, 0.0, 20.0])
+    # Pushed up alone, nothing drawn, for less than ``lift_taken_after_s``: a hand pressing
+    # from below as it meets the object, not a grip. Letting go would drop it.
+    cfg = SequencerConfig()
+    script = _PressedThenLet([0.0, 0.0, 20.0], for_s=cfg.lift_taken_after_s - 0.2)
     script.plan = _approach_from_above(_plan())
     seq, _ = _run(script)
     assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    # Lifted on past it: the receiver's fingers have closed on the object and lift it.
+    script = _PressedThenLet([0.0, 0.0, 20.0])
+    script.plan = _approach_from_above(_plan())
+    seq, _ = _run(script)
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    waited = seq.status.stage_times_s["releasing"] - seq.status.stage_times_s["waiting_for_grip"]
+    assert waited >= 0.3 + cfg.lift_taken_after_s
 
 
 class _PushedOnTheCarry(Script):
@@ -330,6 +338,7 @@ def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retre
     # The push began at 0.85 s and lasted 0.05 s: the arm backs off to 0.80 s of the
     # delivery, 0.2 s short of its planned end, and holds there.
     assert early is not None and abs(early - 0.2) < 0.015
+    assert seq.status.stopped_short_s == early  # and the status says so
     # The retreat picks up the reversed approach where the arm stopped: no jump back to Q1.
     stop_q = _plan().delivery.value(1.0 - early).ravel()
     assert np.allclose(_plan().retreat.value(seq.m.retreat_offset_s).ravel(), stop_q, atol=1e-9)

@@ -3,6 +3,7 @@ grasp is taken with whichever finger assignment moves the arm less."""
 
 import numpy as np
 import pytest
+from pydrake.math import RotationMatrix
 
 from handover.diagrams.scenario import HOME_JOINT_POSITIONS_RAD
 from handover.grasping.matching import place_handover
@@ -10,7 +11,7 @@ from handover.hand import sample_receiving_hand
 from handover.imagery.prior import prior_imagined_hand
 from handover.objects import load_object
 from handover.planning.handover_grasp import carry_tilt, select_handover_grasp
-from handover.planning.handover_motion import FINGERS_SWAPPED, plan_handover_motion, wrist_turn_for_shorter_moves
+from handover.planning.handover_motion import FINGERS_SWAPPED, _towards_base, plan_handover_motion, wrist_turn_for_shorter_moves
 from handover.planning.trajectory import MotionLimits, PlanningError
 
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
@@ -105,3 +106,19 @@ def test_wrist_3_turns_by_half_a_turn_only_when_that_shortens_the_moves_within_i
     start = np.array([0, 0, 0, 0, 0, 6.0])
     below = np.array([0.3, -0.2, 0.2, 0.1, 0.0, 3.5])
     assert wrist_turn_for_shorter_moves(start, start, below, below, limits, lower, upper) == 0.0
+
+
+def test_the_way_home_after_the_withdrawal_detours_towards_the_base_within_reach():
+    # Straight up or further out along the gripper's axis is often beyond the arm's reach
+    # where the fingers came off the object: the detours draw the gripper in towards the
+    # base, keeping its orientation, and never lower it.
+    X = np.eye(4)
+    X[:3, :3] = RotationMatrix.MakeXRotation(2.0).matrix()
+    X[:3, 3] = [0.6, -0.2, 0.3]
+    detours = _towards_base(X)
+    assert len(detours) >= 2
+    for D in detours:
+        assert np.allclose(D[:3, :3], X[:3, :3])
+        assert np.linalg.norm(D[:2, 3]) <= np.linalg.norm(X[:2, 3]) + 1e-12 and D[2, 3] >= X[2, 3]
+        assert abs(D[0, 3] * X[1, 3] - D[1, 3] * X[0, 3]) < 1e-12  # on the line to the base
+    assert any(np.linalg.norm(D[:2, 3]) < np.linalg.norm(X[:2, 3]) - 0.05 for D in detours)
