@@ -179,6 +179,7 @@ class _Memory:
     retreat_offset_s: float = 0.0  # where the retreat starts: later when the hand stopped the approach
     t_touch_start: float | None = None
     t_hand_touched: float | None = None  # waiting: when the hand first moved the object
+    early_withdrawal: object = None  # the plan's withdrawal from where the hand stopped the approach
     wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
 
     @property
@@ -292,14 +293,17 @@ class HandoverSequence:
         return self.m.request
 
     def _retreat_path(self):
-        """Released at the handover pose, the person holding the object: the plan's
-        withdrawal (the fingers slide off it along the gripper's axis). Still holding it,
-        or stopped short of the pose by the hand: the retreat, the final approach reversed
-        from where the arm is."""
+        """Released, the person holding the object: the plan's withdrawal (the fingers
+        slide off it along the gripper's axis), from the handover pose or from where the
+        hand stopped the approach short of it (``early_withdrawals``). Still holding it, or
+        with no withdrawal from where the arm is: the retreat, the final approach reversed
+        from there."""
         m = self.m
-        released_at_the_pose = self.status.released and not m.failed_after_pick and m.retreat_offset_s == 0.0
-        withdrawal = m.plan.withdrawal
-        return withdrawal if released_at_the_pose and withdrawal is not None else m.plan.retreat
+        if self.status.released and not m.failed_after_pick:
+            withdrawal = m.plan.withdrawal if m.retreat_offset_s == 0.0 else m.early_withdrawal
+            if withdrawal is not None:
+                return withdrawal
+        return m.plan.retreat
 
     def _stopped_by_the_hand(self, tau: float, wrench: np.ndarray) -> bool:
         """On the final approach: has the hand pushed back? Then command the arm back to
@@ -322,6 +326,12 @@ class HandoverSequence:
         # Back off to where the push began (the reversed approach is clear of the hand), so
         # the hand is not left pressed on while it takes the object.
         back_to = max(span[0], m.t_touch_start - self.cfg.touch_back_off_s)
+        # Or to the nearest point before the push began that the plan has a withdrawal
+        # from, if any: after the release the fingers slide off from there along the
+        # gripper's axis.
+        behind = [(t_w, w) for t_w, w in m.plan.early_withdrawals if span[0] <= t_w <= m.t_touch_start + 1e-9]
+        if behind:
+            back_to, m.early_withdrawal = max(behind, key=lambda tw: tw[0])
         self.out.hold(self.m.plan.delivery.value(back_to).ravel())
         m.retreat_offset_s = span[1] - back_to
         self.status = replace(self.status, stopped_short_s=m.retreat_offset_s)

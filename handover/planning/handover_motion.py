@@ -25,6 +25,7 @@ from handover.planning.trajectory import (
     PlanningError,
     Segment,
     concatenate,
+    direct_transit,
     hold_segment,
     limit_speed_near,
     plan_straight,
@@ -55,6 +56,10 @@ class HandoverMotionConfig:
     # arm turns for home: past the pads' 45 mm length from a grasp at their middle, 3.75 cm
     # clear of where they held the object.
     withdraw_distance_m: float = 0.06
+    # Where the hand stops the final approach short of the handover pose, the fingers slide
+    # off from there: withdrawals planned from these many seconds short of its end (the
+    # sequencer backs off to the nearest one before where the push began).
+    early_withdrawal_steps_s: tuple[float, ...] = (0.05, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6)
     limits: MotionLimits = field(default_factory=MotionLimits)
 
 
@@ -89,6 +94,12 @@ class HandoverMotionPlan:
     withdrawal: PiecewisePolynomial | None = None
     withdrawal_spans: list[tuple[str, float, float]] | None = None
     withdrawal_failed: str = ""  # why there is no withdrawal
+    # The same from points of the final approach short of the handover pose, for a hand
+    # that stops the approach there: (time in the delivery, trajectory) pairs, the
+    # trajectory starting at the delivery's joints at that time and ending home; the fingers
+    # slide off along the gripper's axis, cross over to where the withdrawal from the pose
+    # ends, and go home its way.
+    early_withdrawals: tuple[tuple[float, PiecewisePolynomial], ...] = ()
 
     @property
     def delivery_s(self) -> float:
@@ -195,6 +206,37 @@ def _towards_base(X_WG: np.ndarray, moves_m=((0.15, 0.10), (0.10, 0.0), (0.0, 0.
         X[2, 3] += up
         out.append(X)
     return out
+
+
+def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: PiecewisePolynomial, approach_span,
+                                  q_out: np.ndarray, home: Segment, limits: MotionLimits, hand_center_W,
+                                  distance_m: float, steps_s) -> tuple[tuple[float, PiecewisePolynomial], ...]:
+    """``HandoverMotionPlan.early_withdrawals``: from the delivery's joints ``steps_s``
+    short of the final approach's end (``approach_span``, in the delivery), the fingers
+    slide ``distance_m`` off along the gripper's axis, cross straight over to ``q_out``
+    (where the withdrawal from the handover pose ends) and go ``home`` from there. A hand
+    that stopped the approach short had the arm run the approach backwards instead, along
+    the palm's normal, and the open fingers dragged the object out of its grip (a can at
+    0.1 s short). Points from which either move cannot be made are left out."""
+    start, end = approach_span
+    out = []
+    for step in steps_s:
+        t = end - step
+        if t <= start:
+            break
+        q = delivery.value(t).ravel()
+        try:
+            slide = plan_straight(arm_empty, "withdraw the fingers", q, backed_off(arm_empty.tcp_pose(q), distance_m), limits,
+                                  tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+        except PlanningError:
+            continue
+        across = direct_transit(arm_by_object(), "return home", slide.trajectory.value(slide.trajectory.end_time()).ravel(),
+                                q_out, limits)
+        if across is None:
+            continue
+        trajectory, _ = concatenate([limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (slide, across)] + [home])
+        out.append((float(t), trajectory))
+    return tuple(out)
 
 
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
@@ -412,14 +454,26 @@ def plan_handover_motion(
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
     t0 = time.perf_counter()
-    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
+    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments, early_withdrawals = None, None, "", [], ()
+    arm_by_object_made: list[ArmModel] = []
+
+    def arm_by_object() -> ArmModel:  # the robot with the object where it was handed over, made once
+        if not arm_by_object_made:
+            arm_by_object_made.append(ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
+        return arm_by_object_made[0]
+
     try:
-        withdrawal_segments = withdrawal_from_the_object(
-            arm_empty, lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common),
-            X_WG_handover, q_handover, q_home, lim, hand_center_W, config.withdraw_distance_m)
+        withdrawal_segments = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home, lim,
+                                                         hand_center_W, config.withdraw_distance_m)
         withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
     except PlanningError as e:  # the retreat serves instead
         withdrawal_failed = f"{e.segment}: {e.reason}"
+    approach_span = next(((a, b) for name, a, b in spans if name == FINAL_APPROACH_SEGMENT), None)
+    if withdrawal_segments and approach_span is not None:
+        slide_out, home_from_out = withdrawal_segments
+        early_withdrawals = withdrawals_from_the_approach(
+            arm_empty, arm_by_object, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
+            home_from_out, lim, hand_center_W, config.withdraw_distance_m, config.early_withdrawal_steps_s)
     timings["withdrawal"] = time.perf_counter() - t0  # the withdrawal and the way home from it
 
     close = next(s for s in spans if s[0] == "close")
@@ -434,4 +488,5 @@ def plan_handover_motion(
         planning_s=timings, min_clearance_m=min(clearances) if clearances else float("nan"),
         max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
         withdrawal=withdrawal, withdrawal_spans=withdrawal_spans, withdrawal_failed=withdrawal_failed,
+        early_withdrawals=early_withdrawals,
     )

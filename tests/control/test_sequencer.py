@@ -4,6 +4,7 @@ when the receiver takes the load; faults end safely with a stated reason."""
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.control.sequencer import HandoverSequence, SequencerConfig, SequencerInputs
@@ -25,7 +26,8 @@ def _plan():
     X_WG[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
     X_WG[:3, 3] = tcp_position_W(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
-                           t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG, withdrawal=None)
+                           t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG, withdrawal=None,
+                           early_withdrawals=())
 
 
 class Script:
@@ -324,15 +326,19 @@ def test_an_object_drawn_out_of_the_gripper_while_waiting_is_let_go_and_the_arm_
     assert [w for t, s, w in widths if s == Stage.RELEASING][0] == 0.039  # opened
 
 
-def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retreat_starts_from_it():
-    class HandInTheWay(Script):
-        def inputs(self, seq, t, q):
-            x = super().inputs(seq, t, q)
-            if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage >= 0.85:
-                x.wrench = x.wrench + np.array([-30.0, 0.0, 0.0, 0, 0, 0])  # pushed back, below the protective stop
-            return x
+class _HandInTheWay(Script):
+    """The hand pushes back on the final approach from 0.85 s of the delivery (0.6-1.0 s),
+    30 N: below the protective stop."""
 
-    seq, _ = _run(HandInTheWay(weight_taken_at=3.0))
+    def inputs(self, seq, t, q):
+        x = super().inputs(seq, t, q)
+        if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage >= 0.85:
+            x.wrench = x.wrench + np.array([-30.0, 0.0, 0.0, 0, 0, 0])
+        return x
+
+
+def test_the_hand_pushing_back_on_the_approach_stops_the_arm_there_and_the_retreat_starts_from_it():
+    seq, _ = _run(_HandInTheWay(weight_taken_at=3.0))
     assert seq.status.stage == Stage.DONE and seq.status.released
     early = seq.m.touched_early_s
     # The push began at 0.85 s and lasted 0.05 s: the arm backs off to 0.80 s of the
@@ -361,16 +367,30 @@ def test_still_holding_the_object_or_stopped_short_the_arm_takes_the_reversed_ap
     seq, _ = _run(Script(weight_taken_at=None, plan=_with_withdrawal(_plan())))  # never taken: taken back
     assert seq.status.stage == Stage.FAILED and seq._retreat_path() is seq.m.plan.retreat
 
-    class HandInTheWay(Script):
-        def inputs(self, seq, t, q):
-            x = super().inputs(seq, t, q)
-            if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage >= 0.85:
-                x.wrench = x.wrench + np.array([-30.0, 0.0, 0.0, 0, 0, 0])
-            return x
-
-    seq, _ = _run(HandInTheWay(weight_taken_at=3.0, plan=_with_withdrawal(_plan())))
+    seq, _ = _run(_HandInTheWay(weight_taken_at=3.0, plan=_with_withdrawal(_plan())))
     assert seq.status.stage == Stage.DONE and seq.m.touched_early_s is not None
     assert seq._retreat_path() is seq.m.plan.retreat  # the withdrawal starts at the pose it never reached
+
+
+def test_stopped_short_the_arm_backs_off_to_a_planned_withdrawal_and_slides_off_from_there():
+    plan = _with_withdrawal(_plan())
+    # Withdrawals from 0.1 s and 0.3 s short of the approach's end (at 0.9 s and 0.7 s of
+    # the delivery), each from the delivery's joints there.
+    early = []
+    for t_w in (0.9, 0.7):
+        q_w = plan.delivery.value(t_w).ravel()
+        early.append((t_w, PiecewisePolynomial.FirstOrderHold([0.0, 0.3, 1.3], np.column_stack([q_w, 1.1 * q_w, Q0]))))
+    plan.early_withdrawals = tuple(early)
+    seq, _ = _run(_HandInTheWay(weight_taken_at=3.0, plan=plan))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    # The push began at 0.85 s, so the arm backed off to the withdrawal from 0.7 s (the one
+    # from 0.9 s lies past where the push began), and after the release followed it home.
+    assert seq.status.stopped_short_s == pytest.approx(0.3)
+    assert seq._retreat_path() is early[1][1]
+    assert np.allclose(seq.out.q_command, Q0)
+    # Never taken, the arm takes the object back by the reversed approach.
+    seq, _ = _run(_HandInTheWay(weight_taken_at=None, plan=plan))
+    assert seq.status.stage == Stage.FAILED and seq._retreat_path() is seq.m.plan.retreat
 
 
 def test_a_jolt_at_the_start_of_the_approach_is_not_taken_for_the_hand():

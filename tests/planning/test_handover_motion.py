@@ -74,6 +74,18 @@ def test_after_the_release_the_fingers_slide_off_along_the_gripper_axis_then_go_
         assert np.allclose(X[:3, :3], X0[:3, :3], atol=0.02)  # about 1 degree: the IK tolerance
     out = X0[:3, 3] - arm.tcp_pose(w.value(end_out).ravel())[:3, 3]
     assert out @ X0[:3, 2] == pytest.approx(0.06, abs=1e-3)
+    # From points short of the handover pose on the final approach (a hand that stops it
+    # there): each starts at the delivery's joints at its time, slides the fingers off
+    # along the gripper's axis, and ends home.
+    assert plan.early_withdrawals
+    for t_w, early in plan.early_withdrawals:
+        q_w = plan.delivery.value(t_w).ravel()
+        assert np.allclose(early.value(0.0).ravel(), q_w, atol=1e-9)
+        assert np.allclose(early.value(early.end_time()).ravel(), HOME_JOINT_POSITIONS_RAD, atol=1e-6)
+        X_w = arm.tcp_pose(q_w)
+        X = arm.tcp_pose(early.value(0.5 * end_out).ravel())
+        back = X_w[:3, 3] - X[:3, 3]
+        assert back @ X_w[:3, 2] > 0.01 and np.linalg.norm(back - (back @ X_w[:3, 2]) * X_w[:3, 2]) < 2e-3
 
 
 def _span_s(plan, name):
