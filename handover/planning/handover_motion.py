@@ -11,6 +11,7 @@ motion.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -208,6 +209,15 @@ def _towards_base(X_WG: np.ndarray, moves_m=((0.15, 0.10), (0.10, 0.0), (0.0, 0.
     return out
 
 
+def _slide_off(arm_empty: ArmModel, q: np.ndarray, X_WG: np.ndarray, limits: MotionLimits, distance_m: float) -> Segment:
+    """The open fingers slid ``distance_m`` straight back along the gripper's axis from
+    ``q`` (the TCP at ``X_WG``), at the final approach's speed. (Each pose's IK
+    unconstrained, the whole line then checked densely for clearance: with a distance
+    constraint SNOPT failed on lines that clear everything by 4 cm.)"""
+    return plan_straight(arm_empty, "withdraw the fingers", q, backed_off(X_WG, distance_m), limits,
+                         tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+
+
 def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: PiecewisePolynomial, approach_span,
                                   q_out: np.ndarray, home: Segment, limits: MotionLimits, hand_center_W,
                                   distance_m: float, steps_s) -> tuple[tuple[float, PiecewisePolynomial], ...]:
@@ -226,8 +236,7 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
             break
         q = delivery.value(t).ravel()
         try:
-            slide = plan_straight(arm_empty, "withdraw the fingers", q, backed_off(arm_empty.tcp_pose(q), distance_m), limits,
-                                  tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+            slide = _slide_off(arm_empty, q, arm_empty.tcp_pose(q), limits, distance_m)
         except PlanningError:
             continue
         across = direct_transit(arm_by_object(), "return home", slide.trajectory.value(slide.trajectory.end_time()).ravel(),
@@ -250,10 +259,7 @@ def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover
     ``PlanningError`` where either part cannot be planned. ``arm_empty``: the robot with the
     hand and forearm as obstacles; ``arm_by_object`` (made when needed): with the object
     too, where it was handed over."""
-    # (Each pose's IK unconstrained, the whole line then checked densely for clearance: with
-    # a distance constraint SNOPT failed on lines that clear everything by 4 cm.)
-    out = plan_straight(arm_empty, "withdraw the fingers", q_handover, backed_off(X_WG_handover, distance_m), limits,
-                        tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
+    out = _slide_off(arm_empty, q_handover, X_WG_handover, limits, distance_m)
     q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
     # Home straight, or over a detour when that does not converge: from where the fingers
     # came off, drawn back towards the robot's base and up (straight up or further along
@@ -455,13 +461,8 @@ def plan_handover_motion(
     retreat, retreat_spans = concatenate([back, *home_segments])
     t0 = time.perf_counter()
     withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments, early_withdrawals = None, None, "", [], ()
-    arm_by_object_made: list[ArmModel] = []
-
-    def arm_by_object() -> ArmModel:  # the robot with the object where it was handed over, made once
-        if not arm_by_object_made:
-            arm_by_object_made.append(ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
-        return arm_by_object_made[0]
-
+    # The robot with the object where it was handed over: made once, when first needed.
+    arm_by_object = functools.cache(lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
     try:
         withdrawal_segments = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home, lim,
                                                          hand_center_W, config.withdraw_distance_m)
