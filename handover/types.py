@@ -155,6 +155,9 @@ class HandObservation(SharedValue):
     fit_quality: float = 0.0  # 0..1, share of observed points within 1 cm of the fitted hand
     num_points: int = 0
     reason: str = ""
+    # (3,) unit, from the wrist towards the elbow, as seen; None: not seen (the forearm is
+    # then assumed to run back along the hand's direction).
+    forearm_axis_W: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,6 @@ from handover.planning.handover_motion import TRAJECTORIES
 from handover.types import Failure, Hand, Stage
 
 ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
-RECEIVING_POINT_OFFSET_M = 0.12
 REACH_TOLERANCE_M = 0.10
 HOLD_CHECK_S = 1.0
 MAX_GRIP_CREEP_M = 0.02  # more than this in the gripper between the lift and the hand: the grasp did not hold
@@ -354,10 +353,10 @@ def _held_how_from_reason(reason: str) -> str:
 
 def receiving_point_W(hand) -> np.ndarray:
     """``RECEIVING_POINT_OFFSET_M`` out from the palm along its normal, from the palm's own
-    centre (``hand.palm_centre_from_keypoints``)."""
-    from handover.hand import palm_centre_from_keypoints
+    centre (``hand.receiving_point``)."""
+    from handover.hand import receiving_point
 
-    return palm_centre_from_keypoints(hand.keypoints_W_m) + RECEIVING_POINT_OFFSET_M * np.asarray(hand.frame.palm_normal, float)
+    return receiving_point(hand.keypoints_W_m, hand.frame.palm_normal)
 
 
 def distance_to_surface_m(mesh, X_WO, point_W: np.ndarray) -> float:

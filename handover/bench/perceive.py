@@ -209,6 +209,10 @@ def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: flo
             "center_error_m": float("nan"),
             "direction_error_deg": float("nan"),
             "palm_normal_error_deg": float("nan"),
+            # The forearm's axis as seen, and as assumed without looking (the hand's
+            # direction reversed), against the truth; nan where it was not seen.
+            "forearm_error_deg": float("nan"),
+            "forearm_assumed_error_deg": float("nan"),
             "fit_rmse_m": float(obs.fit_rmse_m),
             "fit_quality": float(obs.fit_quality),
             "num_points": int(obs.num_points),
@@ -220,6 +224,9 @@ def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: flo
             rec["center_error_m"] = float(np.linalg.norm(obs.frame.center_m - rh.frame.center_m))
             rec["direction_error_deg"] = _angle_deg(obs.frame.direction, rh.frame.direction)
             rec["palm_normal_error_deg"] = _angle_deg(obs.frame.palm_normal, rh.frame.palm_normal)
+            rec["forearm_assumed_error_deg"] = _angle_deg(-obs.frame.direction, rh.forearm_axis_W)
+            if obs.forearm_axis_W is not None:
+                rec["forearm_error_deg"] = _angle_deg(obs.forearm_axis_W, rh.forearm_axis_W)
         records.append(rec)
         if progress is not None:
             progress(k + 1, trials, rec)
@@ -235,6 +242,10 @@ def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: flo
         "center_error_m": _summary(r["center_error_m"] for r in records),
         "direction_error_deg": _summary(r["direction_error_deg"] for r in records),
         "palm_normal_error_deg": _summary(r["palm_normal_error_deg"] for r in records),
+        "forearm_error_deg": _summary(r["forearm_error_deg"] for r in records),
+        "forearm_assumed_error_deg": _summary(r["forearm_assumed_error_deg"] for r in records),
+        "forearm_seen_rate": float(np.mean([np.isfinite(r["forearm_error_deg"]) for r in records if r["found"]]))
+        if any(r["found"] for r in records) else float("nan"),
         "time_per_frame_s": _summary(r["time_s"] for r in records),
         "cpu_time_per_frame_s": _summary(r["cpu_time_s"] for r in records),
         "targets": targets,
@@ -253,6 +264,7 @@ def run_perception_benchmark(trials: int, seed: int, *, depth_noise_m_at_1m: flo
 def _human(result: dict) -> str:
     c, d, p, t, ct = (result[k] for k in ("center_error_m", "direction_error_deg", "palm_normal_error_deg",
                                           "time_per_frame_s", "cpu_time_per_frame_s"))
+    fa, fn = result["forearm_error_deg"], result["forearm_assumed_error_deg"]
     ok = result["meets_targets"]
     mark = lambda k: "ok" if ok[k] else "MISSED"  # noqa: E731
     lines = [
@@ -266,6 +278,8 @@ def _human(result: dict) -> str:
         f"   (target median <= 8 deg)  {mark('direction_error_deg_median')}",
         f"  palm-normal err  median {p['median']:.1f} deg, p90 {p['p90']:.1f}, max {p['max']:.1f}"
         f"   (target median <= 12 deg)  {mark('palm_normal_error_deg_median')}",
+        f"  forearm axis     median {fa['median']:.1f} deg, p90 {fa['p90']:.1f}, max {fa['max']:.1f}, seen in "
+        f"{result['forearm_seen_rate']:.0%}   (assumed along the hand: median {fn['median']:.1f} deg, p90 {fn['p90']:.1f})",
         f"  time per frame   median {t['median'] * 1000:.0f} ms wall, {ct['median'] * 1000:.0f} ms cpu, p90 "
         f"{t['p90'] * 1000:.0f} ms wall   (target median <= 200 ms)  {mark('time_per_frame_s_median')}",
     ]

@@ -8,7 +8,10 @@ the x–z plane (ω ↦ (−ωx, ωy, −ωz)). 778 vertices; 21 keypoints = 16 
 then the fingertips thumb, index, middle, ring, pinky (``KEYPOINT_NAMES``).
 """
 
-from handover.hand.frame import compute_hand_frame, frame_from_vectors, palm_centre_from_keypoints, palm_normal_from_keypoints
+from handover.hand.frame import (
+    RECEIVING_POINT_OFFSET_M, compute_hand_frame, frame_from_vectors, palm_centre_from_keypoints, palm_normal_from_keypoints,
+    receiving_point,
+)
 from handover.hand.limits import (
     JOINT_LIMITS_DEG,
     JointLimitError,

@@ -35,6 +35,17 @@ def palm_centre_from_keypoints(keypoints) -> np.ndarray:
     return np.asarray(keypoints, dtype=float)[list(PALM_KEYPOINTS)].mean(axis=0)
 
 
+# Where a receiver takes an object: out from the palm along its normal (the benchmark's
+# reach check, after R2HandoverSim, counts an object that arrives within 10 cm of it).
+RECEIVING_POINT_OFFSET_M = 0.12
+
+
+def receiving_point(keypoints, palm_normal) -> np.ndarray:
+    """``RECEIVING_POINT_OFFSET_M`` out from the palm's own centre along ``palm_normal``."""
+    n = np.asarray(palm_normal, dtype=float)
+    return palm_centre_from_keypoints(keypoints) + RECEIVING_POINT_OFFSET_M * n / np.linalg.norm(n)
+
+
 def palm_normal_from_keypoints(keypoints, side: Hand | str) -> np.ndarray:
     """Unnormalised palm normal (wrist→index MCP) × (wrist→pinky MCP), signed by side."""
     kp = np.asarray(keypoints, dtype=float)

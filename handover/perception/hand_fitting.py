@@ -46,6 +46,7 @@ from handover.hand import rotations as rot
 from handover.hand import skeleton as sk
 from handover.hand.model import get_hand_model
 from handover.hand.receiving import finger_preset
+from handover.pointsets import farthest_point_indices
 from handover.torch_threads import torch_threads
 from handover.types import Hand, HandPose, ReceivingGraspType
 
@@ -130,16 +131,7 @@ def vertex_normals_np(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def _farthest_point_ids(points: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
-    n = len(points)
-    if k >= n:
-        return np.arange(n)
-    ids = np.empty(k, int)
-    ids[0] = np.random.default_rng(seed).integers(n)
-    d = np.linalg.norm(points - points[ids[0]], axis=1)
-    for i in range(1, k):
-        ids[i] = int(np.argmax(d))
-        d = np.minimum(d, np.linalg.norm(points - points[ids[i]], axis=1))
-    return ids
+    return farthest_point_indices(points, k, first=int(np.random.default_rng(seed).integers(len(points))))
 
 
 @lru_cache(maxsize=4)

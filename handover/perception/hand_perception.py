@@ -13,8 +13,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from handover.hand.frame import compute_hand_frame
+from handover.perception.forearm import ForearmConfig, fit_forearm
 from handover.perception.hand_fitting import FitConfig, fit_hand
-from handover.perception.hand_segmentation import RgbdView, SegmentationConfig, segment_hand, validate_view
+from handover.perception.hand_segmentation import RgbdView, SegmentationConfig, scene_points, segment_hand, validate_view
 from handover.types import HandObservation
 
 
@@ -23,10 +24,12 @@ class HandPerceptionConfig:
     """All tunables of hand perception. ``min_points``: fewer segmented points than this
     means no hand in view. ``max_fit_rmse_m`` / ``min_fit_quality``: a fit worse than this is
     reported as not found (something skin-coloured that is not a hand). ``inlier_m``: the
-    distance for ``fit_quality`` (share of observed points this close to the fitted surface)."""
+    distance for ``fit_quality`` (share of observed points this close to the fitted surface).
+    ``forearm``: the search for the forearm behind the fitted wrist."""
 
     segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
     fit: FitConfig = field(default_factory=FitConfig)
+    forearm: ForearmConfig = field(default_factory=ForearmConfig)
     min_points: int = 150
     max_fit_rmse_m: float = 0.02
     min_fit_quality: float = 0.5
@@ -87,6 +90,8 @@ def perceive_hand(views: list[RgbdView] | RgbdView, config: HandPerceptionConfig
         )
     other = [c for s, c in fit.cost_by_side.items() if s != fit.side]
     margin = (other[0] - fit.cost) / max(fit.cost, 1e-12) if other else float("nan")
+    scene = np.concatenate([scene_points(v, m, config.segmentation) for v, m in zip(views, seg.masks)])
+    forearm = fit_forearm(scene, fit.keypoints_W_m[0], frame.direction, config.forearm)
     return HandObservation(
         found=True,
         side=fit.side,
@@ -96,6 +101,8 @@ def perceive_hand(views: list[RgbdView] | RgbdView, config: HandPerceptionConfig
         fit_rmse_m=rmse,
         fit_quality=quality,
         num_points=n,
+        forearm_axis_W=None if forearm is None else forearm.axis_W,
         reason=f"{fit.side.value} hand fitted to {n} points from {len(views)} view(s); "
-        f"the other side's fit costs {margin:+.0%} more",
+        f"the other side's fit costs {margin:+.0%} more; "
+        + ("no forearm seen (assumed along the hand)" if forearm is None else f"forearm seen ({forearm.num_points} points)"),
     )

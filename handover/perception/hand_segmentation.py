@@ -170,8 +170,9 @@ def _in_boxes(view: RgbdView, depth: np.ndarray, valid: np.ndarray, boxes) -> np
     return out
 
 
-def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig()) -> tuple[np.ndarray, np.ndarray]:
-    """(mask (H, W) bool, world points (N, 3)) of the hand in one view."""
+def _above_table(view: RgbdView, config: SegmentationConfig) -> np.ndarray:
+    """(H, W) bool: pixels with a valid depth whose point lies in the workspace above the
+    table, outside the known objects' boxes."""
     depth = view.depth_m.reshape(view.depth_m.shape[:2])
     ray_z, cam_z = _ray_height_map(view)
     with np.errstate(invalid="ignore"):
@@ -180,7 +181,20 @@ def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig
         valid &= (height > config.min_height_m) & (height < config.max_height_m)
     if config.exclude_boxes_W:
         valid &= ~_in_boxes(view, depth, valid, config.exclude_boxes_W)
-    cand = skin_mask(view.color_rgba, config) & valid
+    return valid
+
+
+def scene_points(view: RgbdView, hand_mask: np.ndarray, config: SegmentationConfig = SegmentationConfig()) -> np.ndarray:
+    """World points (N, 3) above the table in one view that are neither the hand (its
+    mask, and skin colour) nor a known object: where the forearm is looked for."""
+    keep = _above_table(view, config) & ~hand_mask & ~skin_mask(view.color_rgba, config)
+    rows, cols = np.nonzero(keep)
+    return backproject(view, rows, cols)
+
+
+def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig()) -> tuple[np.ndarray, np.ndarray]:
+    """(mask (H, W) bool, world points (N, 3)) of the hand in one view."""
+    cand = skin_mask(view.color_rgba, config) & _above_table(view, config)
     if config.open_kernel_px > 1:
         k = np.ones((config.open_kernel_px, config.open_kernel_px), np.uint8)
         cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)

@@ -57,6 +57,15 @@ def sweep_clearance(hand_tree: cKDTree, object_points_W: np.ndarray, direction_W
     return dist.reshape(len(offsets_m), -1).min(axis=1)
 
 
+def capsule_clearance(points_W: np.ndarray, capsule_W) -> np.ndarray:
+    """The distance (m) from each set of points (..., M, 3) to a capsule (end A, end B,
+    radius), the minimum over the last set axis; negative inside it."""
+    a, b, radius = np.asarray(capsule_W[0], float), np.asarray(capsule_W[1], float), float(capsule_W[2])
+    ab = b - a
+    t = np.clip(((points_W - a) @ ab) / float(ab @ ab), 0.0, 1.0)
+    return (np.linalg.norm(points_W - (a + t[..., None] * ab), axis=-1) - radius).min(axis=-1)
+
+
 def rank_approaches(
     object_points_W: np.ndarray,
     hand_points_W: np.ndarray,
@@ -69,6 +78,8 @@ def rank_approaches(
     start_clearance_m: float = 0.02,
     directions: int = 48,
     step_m: float = 0.005,
+    forearm_W=None,
+    forearm_clearance_m: float = 0.01,
 ) -> list[ApproachOption]:
     """The approach lines, best first, for the object (its surface points at the handover
     pose, world) against the hand points. Along each line the object's *contact run* is how
@@ -77,7 +88,10 @@ def rank_approaches(
     ``max_contact_m`` are dropped, the rest ranked by the palm's normal, the gripper's own
     axis backwards (``gripper_back_W``, the classic back-off, always a candidate) and a short
     run. Each starts at the shortest of ``distances_m`` that is ``start_clearance_m`` clear.
-    Empty when every line runs the object a long way through the hand."""
+    ``forearm_W`` (end A, end B, radius), when known: the object keeps
+    ``forearm_clearance_m`` off the receiver's forearm all along the line (it goes into the
+    hand, never over the arm). Empty when every line runs the object a long way through
+    the hand, or into the forearm."""
     object_points_W = np.asarray(object_points_W, float)
     tree = cKDTree(np.asarray(hand_points_W, float))
     palm = np.asarray(palm_normal_W, float) / np.linalg.norm(palm_normal_W)
@@ -93,7 +107,9 @@ def rank_approaches(
                 continue
             close = np.flatnonzero(on_path < path_clearance_m)
             run = float(offsets[close[-1]]) if len(close) else 0.0
-            if run <= max_contact_m:
+            if run <= max_contact_m and (forearm_W is None or capsule_clearance(
+                    object_points_W[None] + offsets[offsets <= distance + 1e-9, None, None] * u, forearm_W).min()
+                    >= forearm_clearance_m):
                 preference = float(u @ palm + 0.25 * (u @ back) - run / max_contact_m)
                 options.append(ApproachOption(u, float(distance), run, preference))
             break

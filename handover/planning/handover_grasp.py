@@ -20,6 +20,7 @@ from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clea
 from handover.grasping.matching import matching_transform, place_handover, turned_imagined_hand
 from handover.grasping.selection import SelectionConfig, select_grasp
 from handover.objects.symmetry import object_symmetries
+from handover.planning.approach import capsule_clearance
 from handover.planning.arm_model import ArmModel
 from handover.planning.trajectory import MotionLimits
 from handover.planning.pick import (
@@ -30,6 +31,7 @@ from handover.planning.pick import (
     gravity_torque_margin,
     gravity_torque_margins,
 )
+from handover.pointsets import farthest_point_indices
 
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
@@ -163,7 +165,8 @@ def _hull_vertices_O(object_model) -> np.ndarray:
 
 def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
     """From a perceived hand (HandObservation): its surface (the fitted pose's vertices)
-    and its forearm, assumed to run back from the wrist opposite the hand's direction."""
+    and its forearm, a capsule back from the wrist along the forearm's seen axis (where it
+    was not seen, opposite the hand's direction)."""
     vertices = None
     if observation.pose is not None:
         from handover.hand import get_hand_model
@@ -171,18 +174,27 @@ def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.nd
         vertices, _ = get_hand_model(observation.pose.side).pose_hand(observation.pose)
     forearm = None
     if observation.keypoints_W_m is not None and observation.frame is not None:
-        wrist, d = observation.keypoints_W_m[0], observation.frame.direction
-        forearm = (wrist - d * 0.04, wrist - d * 0.28)
+        wrist = observation.keypoints_W_m[0]
+        axis = -observation.frame.direction if observation.forearm_axis_W is None else observation.forearm_axis_W
+        forearm = (wrist + axis * 0.04, wrist + axis * 0.28)
     return vertices, forearm
 
 
-def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 120) -> np.ndarray:
-    """A sparse set of spheres over the receiving hand's surface, for collision checks."""
-    idx = np.linspace(0, len(vertices_W) - 1, min(count, len(vertices_W))).astype(int)
+def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 200) -> np.ndarray:
+    """Spheres over the receiving hand's surface, for collision checks: centred on
+    vertices picked by farthest-point sampling, so every vertex lies within about 2 mm of
+    one's surface (120 vertices picked evenly by index left some 19 mm outside all of them,
+    and the gripper brushed the receiver's fingertips)."""
+    vertices_W = np.asarray(vertices_W, float)
+    idx = farthest_point_indices(vertices_W, count)
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 
 FOREARM_RADIUS_M = 0.035  # a forearm near the wrist (the simulated receiver's capsule)
+# The object goes into the hand and never onto the arm: at the handover pose and all along
+# the final approach it keeps this far off the forearm (carried into it at the approach's
+# speed, a hammer's head struck it at 117 N).
+FOREARM_OBJECT_CLEARANCE_M = 0.01
 
 
 def hand_obstacles(hand_vertices_W: np.ndarray | None, forearm_W) -> dict:
@@ -230,7 +242,8 @@ class ReachCheck:
     obstacle_spheres_W: np.ndarray  # (N, 4)
     pick_ik: dict = field(default_factory=dict)
     pre_ik: dict = field(default_factory=dict)
-    approach_clear: dict = field(default_factory=dict)  # the pick's approach: approach_clearance_m
+    # The pick's approach (approach_clearance_m) and the pre-grasp's clearance, with the object.
+    approach_clear: dict = field(default_factory=dict)
 
     def pre_grasp_ik(self, X_pick: np.ndarray, q_pick: np.ndarray):
         """The pre-grasp (``PREGRASP_DISTANCE_M`` back along the approach) on the pick's
@@ -359,6 +372,8 @@ def select_handover_grasp(
         # (the lowest point of a mesh under a rigid motion is one of its hull's vertices).
         H = matching_transform(imagined.frame_O, real_hand)
         lowest = float((_hull_vertices_O(object_model) @ H[:3, :3].T + H[:3, 3])[:, 2].min())
+        on_forearm = forearm_W is not None and capsule_clearance(
+            object_model.mesh_vertices_O() @ H[:3, :3].T + H[:3, 3], (*forearm_W, FOREARM_RADIUS_M)) < FOREARM_OBJECT_CLEARANCE_M
 
         def feasible(g: GraspCandidate):
             margin = gravity_torque_margin(g, H, com, object_model.mass_kg, force)
@@ -367,6 +382,8 @@ def select_handover_grasp(
                 return False, "would twist out of the grip at the handover pose (stability)", {"failure": Failure.NO_GRASP_HOLDS}
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
+            if on_forearm:
+                return False, "the object would lie on the receiver's forearm at the handover pose (reach)", {}
             # Closed-form IK on the seed's arm branch, a few milliseconds a check (the
             # numerical solve takes tens, and fails slowly). The branch is the one a local
             # solver from the seed keeps to, and both poses on it let the carry between
@@ -386,18 +403,23 @@ def select_handover_grasp(
             pick = reach.pick_ik[key]
             if not pick.success:
                 return False, "pick from the table unreachable", {}
-            if not reach.pre_grasp_ik(X_pick, pick.q).success:
+            pre = reach.pre_grasp_ik(X_pick, pick.q)
+            if not pre.success:
                 return False, "pre-grasp unreachable (backed off along the approach)", {}
             if key not in reach.approach_clear:
                 # Built when a grasp first gets this far (once per object pose: about 0.1 s).
                 with_object = _robot_with_object(FingerMounting(mounting), str(object_model.sdf_path),
                                                  np.ascontiguousarray(X_WO_table, float).tobytes())
-                reach.approach_clear[key] = approach_clearance_m(with_object, X_pick, pick.q)
-            clearance = reach.approach_clear[key]
+                reach.approach_clear[key] = (approach_clearance_m(with_object, X_pick, pick.q),
+                                             with_object.min_distance_m(pre.q))
+            clearance, pre_clearance = reach.approach_clear[key]
             if clearance is None:
                 return False, "the approach to the pick unreachable on the pick's arm branch", {}
             if clearance < 0.0:
                 return False, "the gripper would run into the object on the approach (its collision model)", {}
+            if pre_clearance < PREGRASP_CLEARANCE_M:
+                # The planner solves the pre-grasp so, with the object among the obstacles.
+                return False, "the pre-grasp comes too near the object (its collision model)", {}
             return True, "", {"q_handover_rad": handover.q, "q_pick_rad": pick.q}
 
     t1 = time.perf_counter()
@@ -431,11 +453,29 @@ def select_handover_grasp(
     )
 
 
+# An imagined configuration that would leave the object farther than this from the
+# receiving point (``hand.receiving_point``: where the receiver takes it) is tried after
+# those that do not; the margin under the benchmark's 10 cm is for the perceived hand's error.
+NEAR_RECEIVING_POINT_M = 0.08
+
+
+def object_distance_to_point_m(object_model, imagined: ImaginedHand, real_hand: HandFrame, point_W: np.ndarray) -> float:
+    """How near the object comes to ``point_W`` where the matching puts it, the imagined
+    hand on the real one (its mesh's nearest vertex: a bound from above)."""
+    H = matching_transform(imagined.frame_O, real_hand)
+    vertices_W = object_model.mesh_vertices_O() @ H[:3, :3].T + H[:3, 3]
+    return float(np.min(np.linalg.norm(vertices_W - np.asarray(point_W, float), axis=1)))
+
+
 def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray, *,
                                real_hand_vertices_W: np.ndarray | None = None, forearm_W=None, check_reach: bool = True,
+                               receiving_point_W: np.ndarray | None = None,
                                **selection_kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
     """The imagined hands best first: the first for which a grasp is feasible is kept (the
     imagery proposes several configurations; the robot uses the first it can carry out).
+    With the real hand's ``receiving_point_W`` (``hand.receiving_point``), those that put
+    the object more than ``NEAR_RECEIVING_POINT_M`` from it go last (in their order): the
+    receiver takes an object there, and one held far out at the fingertips was not.
     After them, the same hands holding the object turned by each of its symmetries
     (``object_symmetries``); for an S0 object with none feasible off its usage region,
     all of these again with grasps on it allowed.
@@ -443,6 +483,9 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     timings add up every hand tried. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
+    if receiving_point_W is not None:
+        far = [object_distance_to_point_m(object_model, h, real_hand, receiving_point_W) > NEAR_RECEIVING_POINT_M for h in hands]
+        hands = [h for h, f in zip(hands, far) if not f] + [h for h, f in zip(hands, far) if f]
     t0 = time.perf_counter()
     reach = reach_check(mounting, real_hand_vertices_W, forearm_W) if check_reach else None  # one for every hand
     t_reach = time.perf_counter() - t0

@@ -20,7 +20,9 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
-from handover.planning.handover_grasp import PREGRASP_DISTANCE_M, backed_off, hand_obstacles
+from handover.planning.handover_grasp import (
+    FOREARM_OBJECT_CLEARANCE_M, FOREARM_RADIUS_M, PREGRASP_DISTANCE_M, backed_off, hand_obstacles,
+)
 from handover.planning.trajectory import (
     MotionLimits,
     PlanningError,
@@ -142,15 +144,18 @@ def wrist_turn_for_shorter_moves(q_start, q_home, q_pregrasp, q_handover, limits
     return best if costs[best] < costs[0.0] - 1e-3 else 0.0
 
 
-def _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config):
-    """The final approach's candidate lines (approach.rank_approaches); without a seen hand
-    the gripper's own axis backwards, the classic back-off."""
+def _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, forearm_W, config):
+    """The final approach's candidate lines (approach.rank_approaches), the object kept off
+    the forearm (``forearm_W``: its axis' ends, or None); without a seen hand the gripper's
+    own axis backwards, the classic back-off."""
     back = -np.asarray(X_WG_handover, float)[:3, 2]
     if hand_vertices_W is None or palm_normal_W is None:
         return [ApproachOption(back, config.prehandover_distances_m[0], float("inf"), 0.0)]
     points_W = object_model.mesh_vertices_O() @ X_WO_handover[:3, :3].T + X_WO_handover[:3, 3]
+    forearm = None if forearm_W is None else (forearm_W[0], forearm_W[1], FOREARM_RADIUS_M)
     return rank_approaches(points_W, np.asarray(hand_vertices_W, float), palm_normal_W, back,
-                           distances_m=config.prehandover_distances_m, directions=config.approach_directions)
+                           distances_m=config.prehandover_distances_m, directions=config.approach_directions,
+                           forearm_W=forearm, forearm_clearance_m=FOREARM_OBJECT_CLEARANCE_M)
 
 
 def _waypoints(arm: ArmModel, poses, q_seed, raise_m: float = 0.15) -> list[np.ndarray]:
@@ -379,7 +384,8 @@ def plan_handover_motion(
     # solution, so the same arm branch), and from which the straight final approach works.
     t0 = time.perf_counter()
     X_WO_handover = np.asarray(X_WG_handover, float) @ np.linalg.inv(X_OG)
-    options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, config)
+    options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, forearm_W,
+                                config)
     r, final, tried = None, None, []
     handover_branch = arm_carry.branch(ik["handover"])
     handover_branch = None if handover_branch is None else (handover_branch,)
@@ -419,7 +425,7 @@ def plan_handover_motion(
             r = None
     if final is None:
         why = (f"{len(options)} lines clear of the fingers; the first {len(tried)} failed: " + "; ".join(sorted(set(tried)))
-               if options else "every line into the hand runs the object through the fingers")
+               if options else "every line into the hand runs the object through the fingers or into the forearm")
         raise PlanningError("pre-handover", f"no final approach into the hand ({why})")
     timings["final_approach"] = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -8,6 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from handover.hand import receiving_point
 from handover.grasping.matching import place_handover
 from handover.grasping.selection import SelectionConfig
 from handover.objects import load_object
@@ -74,6 +75,8 @@ class GraspSelectionSystem(LeafSystem):
                 found, used = select_over_imagined_hands(
                     obj, hands, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
                     real_hand_vertices_W=hand_surface, forearm_W=forearm,
+                    receiving_point_W=None if real.keypoints_W_m is None else receiving_point(real.keypoints_W_m,
+                                                                                              real.frame.palm_normal),
                     check_reach=self._check_reach, seed=self._seed, selection=self._selection,
                     avoid_usage_region=self._avoid_usage_region,
                 )

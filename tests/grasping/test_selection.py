@@ -10,7 +10,9 @@ from handover.hand import sample_receiving_hand
 from handover.imagery.prior import prior_imagined_hand
 from handover.objects import load_object
 from handover.types import Failure
-from handover.planning.handover_grasp import _robot_with_object, approach_clearance_m, select_handover_grasp
+from handover.planning.handover_grasp import (
+    PREGRASP_CLEARANCE_M, _robot_with_object, approach_clearance_m, reach_check, select_handover_grasp,
+)
 from handover.types import FingerMounting, GraspCandidate
 
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
@@ -68,6 +70,9 @@ def test_selected_grasps_fit_clear_the_hand_and_avoid_the_usage_region(object_id
         arm = _robot_with_object(FingerMounting.INWARD, str(obj.sdf_path), np.ascontiguousarray(X_WO_TABLE, float).tobytes())
         clearance = approach_clearance_m(arm, X_WO_TABLE @ sel.grasp.X_OG, sel.q_pick_rad)
         assert clearance is not None and clearance >= 0.0
+        # And its pre-grasp, where the planner goes first, keeps the planner's margin to it.
+        pre = reach_check("inward", real.vertices_W_m, None).pre_grasp_ik(X_WO_TABLE @ sel.grasp.X_OG, sel.q_pick_rad)
+        assert pre.success and arm.min_distance_m(pre.q) >= PREGRASP_CLEARANCE_M
 
 
 def test_grasps_whose_approach_would_run_into_the_object_are_passed_over_with_the_reason(monkeypatch):

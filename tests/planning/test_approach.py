@@ -45,3 +45,27 @@ def test_a_closed_hand_around_the_object_has_no_way_in():
             face = _grid(*[np.linspace(-0.045, 0.045, 19) if a != axis else [side] for a in range(3)])
             shell.append(face + np.array([0.0, 0.0, 0.02]))
     assert rank_approaches(OBJECT, np.vstack(shell), PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0])) == []
+
+
+def test_no_line_runs_the_object_over_the_forearm():
+    # A forearm lying 4 cm above the object along x blocks the lines straight up the palm's
+    # normal; the lines kept all keep the object 1 cm off it.
+    from handover.planning.approach import capsule_clearance
+
+    forearm = (np.array([-0.2, 0.0, 0.09]), np.array([0.2, 0.0, 0.09]), 0.03)
+    options = rank_approaches(OBJECT, PALM, PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0]), forearm_W=forearm)
+    free = rank_approaches(OBJECT, PALM, PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0]))
+    assert free[0].direction_W @ PALM_NORMAL > 0.95
+    assert options and options[0].direction_W @ PALM_NORMAL < 0.95
+    for o in options:
+        offsets = np.arange(0.0, o.distance_m + 1e-9, 0.005)
+        moved = OBJECT[None] + offsets[:, None, None] * o.direction_W
+        assert capsule_clearance(moved, forearm).min() >= 0.01
+
+
+def test_capsule_clearance_is_the_distance_to_the_capsule():
+    from handover.planning.approach import capsule_clearance
+
+    capsule = (np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1)
+    points = np.array([[[0.5, 0.3, 0.0], [1.2, 0.0, 0.0]], [[-0.3, 0.0, 0.4], [0.5, 0.05, 0.0]]])
+    assert np.allclose(capsule_clearance(points, capsule), [0.1, -0.05])

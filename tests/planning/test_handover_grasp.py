@@ -113,3 +113,30 @@ def test_an_everyday_object_is_held_on_its_usage_region_only_when_nothing_off_it
     assert result.selection.feasible, result.selection.reason
     assert obj.part_usage[obj.part_labels(result.selection.grasp.contact_points_O_m)].any()  # on the body
     assert result.selection.terms.clearance_to_hand_m >= 0.02
+
+
+def test_a_handover_pose_that_would_lay_the_object_on_the_forearm_is_refused():
+    # The object goes into the hand, never onto the arm: with the forearm run through
+    # where the matching puts the object, no grasp is feasible, and the reason says why.
+    from handover.diagrams.scenario import load_scenario, scenario_path
+    from handover.diagrams.station import object_pose_on_table
+    from handover.grasping.matching import matching_transform
+    from handover.hand import sample_receiving_hand
+    from handover.imagery.prior import prior_imagined_hand
+    from handover.planning.handover_grasp import select_handover_grasp
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = "can"
+    X_WO = object_pose_on_table(scenario).GetAsMatrix4()
+    obj = load_object("can")
+    real = sample_receiving_hand(np.random.default_rng(34), side="right", beta=np.zeros(10))
+    hands = [prior_imagined_hand(obj, "right", real.grasp_type)]
+    H = matching_transform(hands[0].frame_O, real.frame)
+    centre_W = H[:3, :3] @ np.asarray(obj.com_O_m) + H[:3, 3]
+    across = np.cross(real.frame.direction, [0.0, 0.0, 1.0])
+    forearm = (centre_W - 0.12 * across, centre_W + 0.12 * across)
+    # (On the can's body: off it, on its lid and foot, no grasp survives the carry.)
+    result = select_handover_grasp(obj, hands[0], real.frame, FingerMounting.OUTWARD, X_WO, real_hand_vertices_W=real.vertices_W_m,
+                                   forearm_W=forearm, seed=34, avoid_usage_region=False)
+    assert not result.selection.feasible
+    assert "lie on the receiver's forearm" in result.selection.reason, result.selection.reason
