@@ -78,6 +78,7 @@ class EpisodeRecord:
     times_s: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
     planning_s: dict = field(default_factory=dict)  # a planned episode's: "models", "ik", each of TRAJECTORIES, "total"
+    planning_counts: dict = field(default_factory=dict)  # trajectories per TRAJECTORIES entry, where not one
     # Why the plan has no withdrawal after the release, so the arm would run the final
     # approach backwards (the plan's ``withdrawal_failed``); empty when it has one.
     withdrawal_failed: str = ""
@@ -243,6 +244,7 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
     if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
         rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
+        rec.planning_counts = {k: int(v) for k, v in answer.plan.trajectory_counts.items()}
         rec.withdrawal_failed = answer.plan.withdrawal_failed
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     # The simulation's own speed: simulated seconds per wall second of the loop, less the
@@ -525,8 +527,14 @@ def summarise(records: list[dict]) -> dict:
     out["held_failures"] = held_breakdown(records)
     for k in ("imagination", "planning", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
-    # Per trajectory (the issue's "planning per trajectory"), over every planned episode.
-    per_trajectory = [r["planning_s"][name] for r in records for name in TRAJECTORIES if name in r.get("planning_s", {})]
+    # Per trajectory (the issue's "planning per trajectory"), over every planned episode;
+    # an entry that planned several (the withdrawals' parts) counts each at their mean.
+    per_trajectory = []
+    for r in records:
+        for name in TRAJECTORIES:
+            count = r.get("planning_counts", {}).get(name, 1)
+            if name in r.get("planning_s", {}) and count > 0:
+                per_trajectory += [r["planning_s"][name] / count] * count
     out["median_planning_per_trajectory_s"] = float(np.median(per_trajectory)) if per_trajectory else float("nan")
     out["planning_trajectories"] = len(per_trajectory)
     factors = real_time_factors(records)

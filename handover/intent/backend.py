@@ -19,7 +19,8 @@ catalogue object and a hand in the template, or a clarification question:
 from __future__ import annotations
 
 import time
-from typing import Protocol, runtime_checkable
+from collections import OrderedDict
+from typing import Callable, Protocol, runtime_checkable
 
 from handover.intent.knowledge import TEMPLATE_NAMES
 from handover.intent.text import HandParse, find_not_in_catalogue, parse_hand, render_task
@@ -58,6 +59,26 @@ NONE_FITS_QUESTION = "I don't know which object you mean \u2014 could you name i
 # instead, wrongly hands that for 1.6 % (with the rule for named objects below); the
 # "heldout" split gives 97.9 % and 2.4 %.
 ON_TABLE_PRIOR = 0.95
+
+
+class RecentAnswers:
+    """A bounded memo of a backend's costly step per request (its object probabilities,
+    keyed by the request): the same request grounded on several tables, as
+    ``intent-bench --on-table`` asks 16 times, or heard again, is inferred once."""
+
+    def __init__(self, size: int = 256):
+        self._size = size
+        self._items: OrderedDict = OrderedDict()
+
+    def get(self, key, compute: Callable[[], object]):
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        value = compute()
+        self._items[key] = value
+        if len(self._items) > self._size:
+            self._items.popitem(last=False)
+        return value
 
 
 @runtime_checkable

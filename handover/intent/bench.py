@@ -110,8 +110,8 @@ def run_intent_bench(backends: list[str], devset_path: str | Path | None = None,
 
     A backend that cannot be loaded (a missing package or model file, no server) is
     reported as skipped with the reason, not raised. ``on_table`` adds the figures of
-    requests grounded on what lies on the table (``_score_on_table``; 16 inferences a
-    request).
+    requests grounded on what lies on the table (``_score_on_table``; 16 tables a request,
+    one inference: the embedded and SmolLM2 backends keep their recent answers).
     """
     rows = load_devset(devset_path, split)
     report = {"devset": str(devset_path or DEVSET_PATH), "split": split or "all", "n": len(rows), "backends": {}}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handover.intent.backend import decide
+from handover.intent.backend import RecentAnswers, decide
 from handover.intent.knowledge import KNOWLEDGE
 from handover.intent.text import STOPWORDS, lexical_evidence, strip_hand_words, words
 from handover.intent.types import IntentResult
@@ -128,6 +128,7 @@ class EmbeddedBackend:
                 owner.append(index)
         self._owner = np.asarray(owner)
         self._kb = self._knowledge_embeddings(use_cache)
+        self._recent = RecentAnswers()
 
     def _knowledge_embeddings(self, use_cache: bool) -> np.ndarray:
         """Embed the knowledge sentences, cached on disk by a hash of the sentences and the model."""
@@ -179,5 +180,5 @@ class EmbeddedBackend:
     def infer(self, utterance: str, observed_hand: Hand | None = None,
               on_table: frozenset[str] | None = None) -> IntentResult:
         started = time.perf_counter()
-        probs, fits, named = self.probabilities(utterance)
-        return decide(probs, utterance, observed_hand, self.name, started, fits=fits, named=named, on_table=on_table)
+        probs, fits, named = self._recent.get(utterance, lambda: self.probabilities(utterance))
+        return decide(dict(probs), utterance, observed_hand, self.name, started, fits=fits, named=named, on_table=on_table)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handover.intent.backend import decide
+from handover.intent.backend import RecentAnswers, decide
 from handover.intent.knowledge import TEMPLATE_NAMES
 from handover.intent.prompt import system_message, user_text
 from handover.intent.types import IntentResult
@@ -72,6 +72,7 @@ class SmolLM2Backend:
         self._candidates = [f" {TEMPLATE_NAMES[oid]} to the" for oid in OBJECT_IDS]
         self._evaluated: list[int] = []  # the tokens whose keys/values are in the cache
         self._prior = self.object_logprobs(CONTENT_FREE_REQUEST, None, calibrated=False)
+        self._recent = RecentAnswers()
 
     def _prompt(self, utterance: str, observed_hand: Hand | None) -> str:
         # SmolLM2's chat template (ChatML), the assistant's answer begun with the template.
@@ -110,7 +111,11 @@ class SmolLM2Backend:
     def infer(self, utterance: str, observed_hand: Hand | None = None,
               on_table: frozenset[str] | None = None) -> IntentResult:
         started = time.perf_counter()
-        logp = self.object_logprobs(utterance, observed_hand)
-        p = np.exp(logp - logp.max())
-        p /= p.sum()
+
+        def probabilities():
+            logp = self.object_logprobs(utterance, observed_hand)
+            p = np.exp(logp - logp.max())
+            return p / p.sum()
+
+        p = self._recent.get((utterance, observed_hand), probabilities)
         return decide(dict(zip(OBJECT_IDS, p.tolist())), utterance, observed_hand, self.name, started, on_table=on_table)

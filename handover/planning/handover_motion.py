@@ -71,7 +71,8 @@ class HandoverMotionConfig:
 FINAL_APPROACH_SPEED_SHARE = 0.96
 
 # The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
-TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home", "withdrawal")
+TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home", "withdrawal",
+                "early_withdrawals")
 
 
 @dataclass
@@ -88,6 +89,8 @@ class HandoverMotionPlan:
     q_handover: np.ndarray
     X_WG_handover: np.ndarray
     planning_s: dict  # seconds: the shared set-up ("models", "ik"), each trajectory (TRAJECTORIES), "total"
+    # Of every planned motion (the withdrawals' too): the least clearance and the fastest
+    # TCP near the hand.
     min_clearance_m: float
     max_tcp_speed_near_hand_m_s: float
     fingers_swapped: bool = False  # the grasp taken with the fingers swapped (see FINGERS_SWAPPED)
@@ -103,6 +106,9 @@ class HandoverMotionPlan:
     # slide off along the gripper's axis, cross over to where the withdrawal from the pose
     # ends, and go home its way.
     early_withdrawals: tuple[tuple[float, PiecewisePolynomial], ...] = ()
+    # How many trajectories each of ``planning_s``'s TRAJECTORIES entries planned, where
+    # not one (the way home through a detour, the withdrawals' parts).
+    trajectory_counts: dict = field(default_factory=dict)
 
     @property
     def delivery_s(self) -> float:
@@ -232,9 +238,10 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
     (where the withdrawal from the handover pose ends) and go ``home`` from there. A hand
     that stopped the approach short had the arm run the approach backwards instead, along
     the palm's normal, and the open fingers dragged the object out of its grip (a can at
-    0.1 s short). Points from which either move cannot be made are left out."""
+    0.1 s short). Points from which either move cannot be made are left out. Returns
+    them, and the moves planned for them (the slides off and crossings)."""
     start, end = approach_span
-    out = []
+    out, moves = [], []
     for step in steps_s:
         t = end - step
         if t <= start:
@@ -248,9 +255,11 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
                                 q_out, limits)
         if across is None:
             continue
-        trajectory, _ = concatenate([limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (slide, across)] + [home])
+        limited = [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (slide, across)]
+        trajectory, _ = concatenate(limited + [home])
         out.append((float(t), trajectory))
-    return tuple(out)
+        moves += limited
+    return tuple(out), moves
 
 
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
@@ -466,7 +475,8 @@ def plan_handover_motion(
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
     t0 = time.perf_counter()
-    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments, early_withdrawals = None, None, "", [], ()
+    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
+    early_withdrawals, early_moves = (), []
     # The robot with the object where it was handed over: made once, when first needed.
     arm_by_object = functools.cache(lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
     try:
@@ -475,17 +485,19 @@ def plan_handover_motion(
         withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
     except PlanningError as e:  # the retreat serves instead
         withdrawal_failed = f"{e.segment}: {e.reason}"
+    timings["withdrawal"] = time.perf_counter() - t0  # the slide off and the way home from it
+    t0 = time.perf_counter()
     approach_span = next(((a, b) for name, a, b in spans if name == FINAL_APPROACH_SEGMENT), None)
     if withdrawal_segments and approach_span is not None:
         slide_out, home_from_out = withdrawal_segments
-        early_withdrawals = withdrawals_from_the_approach(
+        early_withdrawals, early_moves = withdrawals_from_the_approach(
             arm_empty, arm_by_object, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
             home_from_out, lim, hand_center_W, config.withdraw_distance_m, config.early_withdrawal_steps_s)
-    timings["withdrawal"] = time.perf_counter() - t0  # the withdrawal and the way home from it
+    timings["early_withdrawals"] = time.perf_counter() - t0
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
-    moves = segments + [back, *home_segments, *withdrawal_segments]
+    moves = segments + [back, *home_segments, *withdrawal_segments, *early_moves]
     near_speed = max(s.max_tcp_speed_near_hand_m_s for s in moves)
     clearances = [s.min_clearance_m for s in moves if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
@@ -496,4 +508,6 @@ def plan_handover_motion(
         max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
         withdrawal=withdrawal, withdrawal_spans=withdrawal_spans, withdrawal_failed=withdrawal_failed,
         early_withdrawals=early_withdrawals,
+        trajectory_counts={"return_home": len(home_segments), "withdrawal": len(withdrawal_segments),
+                           "early_withdrawals": len(early_moves)},
     )

@@ -384,20 +384,27 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     dt = np.diff(ts)
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
     near_step = near[1:] | near[:-1]
-    # 0.9: the cubic through the retimed samples overshoots the chord speed slightly.
-    need = np.where(near_step, step / (0.9 * limits.near_hand_tcp_speed_m_s), 0.0)
-    new_dt = np.maximum(dt, need)
-    # Smooth the change of pace over a few samples so the acceleration stays bounded.
-    kernel = np.ones(7) / 7.0
-    new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
-    new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
-    # A C2 spline: continuous accelerations (a shape-preserving cubic through the samples
-    # has steps in them). (The 15-25 N the flange once read during the approach came from
-    # the sequencer's stepped command, since streamed: see SequencerOutputs.q_rate.)
-    v0 = np.zeros(qs.shape[0])
-    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
+    # The cubic through the retimed samples overshoots the chord speed a little: the pace
+    # is set for a share of the limit, and lowered where the result still exceeds it.
+    share = 0.9
+    for _ in range(4):
+        need = np.where(near_step, step / (share * limits.near_hand_tcp_speed_m_s), 0.0)
+        new_dt = np.maximum(dt, need)
+        # Smooth the change of pace over a few samples so the acceleration stays bounded.
+        kernel = np.ones(7) / 7.0
+        new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
+        new_t = np.concatenate([[0.0], np.cumsum(new_dt)])
+        # A C2 spline: continuous accelerations (a shape-preserving cubic through the samples
+        # has steps in them). (The 15-25 N the flange once read during the approach came from
+        # the sequencer's stepped command, since streamed: see SequencerOutputs.q_rate.)
+        v0 = np.zeros(qs.shape[0])
+        traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
+        fastest = max_tcp_speed_near(arm, traj, p_W_hand, limits)
+        if fastest <= limits.near_hand_tcp_speed_m_s:
+            break
+        share *= 0.97 * limits.near_hand_tcp_speed_m_s / fastest
     out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))
-    out.max_tcp_speed_near_hand_m_s = max_tcp_speed_near(arm, traj, p_W_hand, limits)
+    out.max_tcp_speed_near_hand_m_s = fastest
     return out
 
 

@@ -270,7 +270,12 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_bottle_over():
         assert set(TRAJECTORIES) <= set(r["planning_s"])
         assert sum(r["planning_s"][k] for k in TRAJECTORIES) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
     summary = summarise(records)
-    assert summary["planning_trajectories"] == 2 * len(TRAJECTORIES) and summary["median_planning_per_trajectory_s"] > 0
+    # Every trajectory counts once: the withdrawal's slide off and way home (none where it
+    # could not be planned: the retreat serves), each early withdrawal's slide off and crossing.
+    counts = [r["planning_counts"] for r in records]
+    assert all(c["withdrawal"] in (0, 2) for c in counts) and any(c["early_withdrawals"] >= 2 for c in counts), counts
+    planned = sum(c.get(k, 1) for c in counts for k in TRAJECTORIES)
+    assert summary["planning_trajectories"] == planned and summary["median_planning_per_trajectory_s"] > 0
     # The simulation's own speed: the simulated span, per wall second less the stages' computation.
     for r in records:
         assert r["times_s"]["simulated"] > r["times_s"]["execution"] and r["times_s"]["real_time_factor"] > 0

@@ -180,3 +180,20 @@ def test_a_named_object_that_is_not_on_the_table_is_never_swapped_for_another(em
 def test_objects_on_the_table_must_be_in_the_catalogue(embedded):
     with pytest.raises(ValueError, match="not in the catalogue: \\['spoon'\\]"):
         embedded.infer("pass me the hammer", Hand.RIGHT, on_table=frozenset({"spoon"}))
+
+
+def test_a_request_grounded_on_several_tables_is_embedded_once(embedded, monkeypatch):
+    # intent-bench --on-table asks each request with 16 tables; the answers differ by the
+    # table only, and the sentence encoder runs once per request.
+    from handover.intent.bench import _score_on_table
+    from handover.intent.embedded import EmbeddedBackend
+
+    backend = EmbeddedBackend(encoder=embedded.encoder)
+    calls = []
+    encode = backend.encoder.encode
+    monkeypatch.setattr(backend.encoder, "encode", lambda texts, **kw: calls.append(list(texts)) or encode(texts, **kw))
+    rows = [{"utterance": "I need to cut this ribbon, left hand", "object": "scissors", "hand": "left", "level": "foggy"},
+            {"utterance": "Pass me the hammer, right hand", "object": "hammer", "hand": "right", "level": "clear"}]
+    scores = _score_on_table(backend, rows)
+    assert len(calls) == 2
+    assert scores["handed_when_alone"] == 1.0 and scores["wrongly_handed_when_absent"] == 0.0

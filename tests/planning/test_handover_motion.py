@@ -86,6 +86,9 @@ def test_after_the_release_the_fingers_slide_off_along_the_gripper_axis_then_go_
         X = arm.tcp_pose(early.value(0.5 * end_out).ravel())
         back = X_w[:3, 3] - X[:3, 3]
         assert back @ X_w[:3, 2] > 0.01 and np.linalg.norm(back - (back @ X_w[:3, 2]) * X_w[:3, 2]) < 2e-3
+    # Their moves are planned trajectories like the rest: counted, and within the plan's figures.
+    assert plan.trajectory_counts["withdrawal"] == 2 and plan.trajectory_counts["early_withdrawals"] == 2 * len(plan.early_withdrawals)
+    assert plan.max_tcp_speed_near_hand_m_s <= MotionLimits().near_hand_tcp_speed_m_s + 1e-6
 
 
 def _span_s(plan, name):
