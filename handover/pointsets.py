@@ -11,6 +11,9 @@ def farthest_point_indices(points: np.ndarray, count: int, first: int = 0) -> np
     ``count`` ≥ N)."""
     points = np.asarray(points, float)
     n = len(points)
+    if count < 1 or n == 0 or not 0 <= first < n:
+        raise ValueError(f"farthest_point_indices: need count >= 1 of a non-empty set and 0 <= first < {n}; "
+                         f"got count {count} of {n} points, first {first}")
     if count >= n:
         return np.arange(n)
     picked = np.empty(count, int)

@@ -241,6 +241,10 @@ class GraspSelection(SharedValue):
     q_handover_rad: np.ndarray | None = None  # UR5e joints at the handover pose, when checked
     q_pick_rad: np.ndarray | None = None  # UR5e joints at the table pick, when checked
     timings_s: dict = field(default_factory=dict)
+    # The next feasible grasps in the selection's order, each a feasible GraspSelection of
+    # its own (no further fallbacks): the planner turns to them when the selected grasp's
+    # motion cannot be planned.
+    fallbacks: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -349,6 +353,8 @@ class MotionPlanResult(SharedValue):
     segment: str = ""
     reason: str = ""
     planning_s: float = 0.0
+    grasp: GraspCandidate | None = None  # the grasp the plan carries out
+    fallback: int = 0  # 0: the selected grasp; k: the selection's k-th fallback (its own plan failed)
 
 
 class Stage(str, enum.Enum):

@@ -261,6 +261,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
                   **receiver_held.as_checks(),
                   "object_com_in_palm_at_arrival_m": None if com_in_palm is None else [float(v) for v in com_in_palm]}
     rec.checks["stopped_short_s"] = status.stopped_short_s  # the hand stopped the final approach this short
+    # Which grasp the plan carries out: 0 the selected one, k the selection's k-th fallback.
+    rec.checks["plan_fallback"] = answer.fallback if answer.ok else None
 
     # The first check failed, in the order of the module docstring.
     failed = status.stage == Stage.FAILED
@@ -422,10 +424,17 @@ def _creep(X_GO_before: np.ndarray, X_GO_after: np.ndarray) -> tuple[float, floa
 
 
 def _grasp_on_usage(diagram, context, object_id: str) -> bool:
-    selection = diagram.GetOutputPort("grasp_selection").Eval(context)
-    if not selection.feasible:
-        return False
-    return bool(load_object(object_id).is_usage_point(selection.grasp.contact_points_O_m, 0.003).any())
+    """Whether the grasp carried out (the plan's: the selected one, or a fallback where
+    its plan failed) touches the human-usage region."""
+    planner = diagram.GetSubsystemByName("motion_planning")
+    answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
+    grasp = answer.grasp if answer.ok and answer.grasp is not None else None
+    if grasp is None:
+        selection = diagram.GetOutputPort("grasp_selection").Eval(context)
+        if not selection.feasible:
+            return False
+        grasp = selection.grasp
+    return bool(load_object(object_id).is_usage_point(grasp.contact_points_O_m, 0.003).any())
 
 
 def _episode_args(objects, hands, trials, seed, ablations):

@@ -161,6 +161,8 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     builder.ExportOutput(intent.GetOutputPort("task"), "intent")
     builder.ExportOutput(imagination.GetOutputPort("imagination"), "imagination")
     builder.ExportOutput(selector.GetOutputPort("grasp_selection"), "grasp_selection")
+    # The matched TCP pose of the selected grasp; the motion plan's X_WG_handover is the
+    # one carried out (a fallback grasp's, where the selected one's motion failed).
     builder.ExportOutput(matching.GetOutputPort("X_WG"), "X_WG_handover")
     builder.ExportOutput(planner.GetOutputPort("motion_plan"), "motion_plan")
     diagram = builder.Build()

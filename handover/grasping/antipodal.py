@@ -25,6 +25,22 @@ from handover.modelgen import gripper_2fg7
 from handover.types import FingerMounting, GraspCandidate, ObjectPointCloud
 
 
+# The 2FG7 is symmetric about its approach axis (body and fingers mirror through it): the
+# same grasp with the fingers swapped is the gripper frame turned by pi about z_G.
+FINGERS_SWAPPED = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def same_hold(X_OG_a: np.ndarray, X_OG_b: np.ndarray, position_m: float = 0.005, angle_deg: float = 15.0) -> bool:
+    """Whether two grasps hold the object the same way: their TCP frames this near, with
+    the fingers as they are or swapped."""
+    for X in (np.asarray(X_OG_b, float), np.asarray(X_OG_b, float) @ FINGERS_SWAPPED):
+        R = np.asarray(X_OG_a, float)[:3, :3].T @ X[:3, :3]
+        angle = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0))))
+        if np.linalg.norm(np.asarray(X_OG_a, float)[:3, 3] - X[:3, 3]) <= position_m and angle <= angle_deg:
+            return True
+    return False
+
+
 @dataclass(frozen=True)
 class GripperGeometry:
     """The 2FG7 as the grasp evaluator sees it, in the TCP frame G (z approach, x closing)."""

@@ -17,6 +17,7 @@ reachable pick from the table), tried in objective order.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from typing import Callable
 import numpy as np
 
 from handover.grasping import grasp_kernel
-from handover.grasping.antipodal import GripperGeometry
+from handover.grasping.antipodal import GripperGeometry, same_hold
 from handover.types import Failure, GraspCandidate, GraspObjectiveTerms, GraspSelection, ImaginedHand
 
 
@@ -34,6 +35,14 @@ class SelectionConfig:
     min_clearance_m: float = 0.02
     distance_weight: float = 1.0
     max_feasibility_checks: int = 30
+    # After the selected grasp, this many more feasible ones (in the same order, within
+    # the checks' budget) go with the selection as fallbacks for the planner.
+    fallback_grasps: int = 2
+
+    def __post_init__(self):
+        if self.max_feasibility_checks < 1 or self.fallback_grasps < 0:
+            raise ValueError(f"SelectionConfig: max_feasibility_checks must be >= 1 and fallback_grasps >= 0, got "
+                             f"{self.max_feasibility_checks} and {self.fallback_grasps}")
     # "objective": the paper's (the default). The benchmark's ablations: "quality" ignores
     # the hand (best grasp quality, no clearance constraint); "random" takes the grasps in
     # a seeded random order (clearance and reach still checked).
@@ -100,7 +109,9 @@ def select_grasp(
 
     `feasible(grasp) -> (ok, reason, extras)` runs the expensive checks (IK at the
     handover, the pick from the table) in objective order; extras may carry
-    `q_handover_rad` and `q_pick_rad`.
+    `q_handover_rad` and `q_pick_rad`. After the first feasible grasp, the checks go on
+    (within ``max_feasibility_checks``) for ``fallback_grasps`` more that hold the object
+    another way (``antipodal.same_hold``): the selection's ``fallbacks``.
     """
     t0 = time.perf_counter()
     rejected = dict(rejected_before or {})
@@ -164,19 +175,30 @@ def select_grasp(
     reasons: dict[str, int] = {}
     unstable = False  # a grasp failed for not holding, not for reach
     checked = 0
+    found: list[GraspSelection] = []
     for i in itertools.islice(itertools.chain([first], clear), config.max_feasibility_checks):
+        # A fallback holds the object another way: the candidates repeat holds (and their
+        # twins with the fingers swapped, which the planner would turn back into the same
+        # arm motion), and a plan that failed for one fails for its copy.
+        if found and any(same_hold(candidates[i].X_OG, f.grasp.X_OG) for f in found):
+            continue
         checked += 1
         ok, why, extras = feasible(candidates[i])
         if ok:
-            note_close()
-            return GraspSelection(
-                True, candidates[i], terms_of(i), len(candidates), rejected=rejected,
-                q_handover_rad=extras.get("q_handover_rad"), q_pick_rad=extras.get("q_pick_rad"),
-                timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
-            )
-        reasons[why] = reasons.get(why, 0) + 1
-        unstable |= (extras or {}).get("failure") == Failure.NO_GRASP_HOLDS
+            found.append(GraspSelection(True, candidates[i], terms_of(i), len(candidates),
+                                        q_handover_rad=extras.get("q_handover_rad"), q_pick_rad=extras.get("q_pick_rad")))
+            if len(found) > config.fallback_grasps:
+                break
+            continue
+        if not found:
+            reasons[why] = reasons.get(why, 0) + 1
+            unstable |= (extras or {}).get("failure") == Failure.NO_GRASP_HOLDS
     note_close()
+    if found:
+        return dataclasses.replace(
+            found[0], rejected=rejected, fallbacks=tuple(found[1:]),
+            timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
+        )
     rejected.update(reasons)
     why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
     return GraspSelection(

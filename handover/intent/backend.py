@@ -67,6 +67,8 @@ class RecentAnswers:
     ``intent-bench --on-table`` asks 16 times, or heard again, is inferred once."""
 
     def __init__(self, size: int = 256):
+        if size < 1:
+            raise ValueError(f"RecentAnswers needs room for at least one answer, got size {size}")
         self._size = size
         self._items: OrderedDict = OrderedDict()
 

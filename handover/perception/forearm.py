@@ -2,9 +2,9 @@
 runs back from the perceived wrist.
 
 The planner keeps the robot and the carried object off the forearm. Taken as the hand's
-own direction reversed, it was off by 25° (median; 46° at the 90th percentile) over the
-simulated receivers, whose wrists bend and turn: 12 cm at the elbow, and objects carried
-into the hand struck the real forearm. Here the forearm is looked for: every valid point
+own direction reversed, it was off by 28° (median; 47° at the 90th percentile) over 30
+simulated receivers (``handover perceive --trials 30 --seed 0``), whose wrists bend and
+turn: over 12 cm at the elbow, and objects carried into the hand struck the real forearm. Here the forearm is looked for: every valid point
 above the table that is not the hand (skin) nor a known object, within reach behind the
 wrist, votes for the directions (within ``max_angle_deg`` of the hand's direction reversed)
 whose cylinder it lies in; a finer search around the best-supported direction, and a line
@@ -41,6 +41,14 @@ class ForearmConfig:
     plateau_share: float = 0.97
     slice_m: float = 0.02
     max_points: int = 1500
+
+
+    def __post_init__(self):
+        if min(self.radius_m, self.reach_m, self.max_angle_deg, self.refine_deg, self.slice_m) <= 0 or \
+                self.start_m >= self.reach_m or min(self.directions, self.refine_directions, self.max_points, self.min_points) < 1 \
+                or not 0.0 < self.plateau_share <= 1.0:
+            raise ValueError(f"ForearmConfig: lengths and angles must be positive with start_m < reach_m, counts >= 1 and "
+                             f"0 < plateau_share <= 1; got {self}")
 
 
 @dataclass(frozen=True)

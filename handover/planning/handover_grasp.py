@@ -382,8 +382,6 @@ def select_handover_grasp(
                 return False, "would twist out of the grip at the handover pose (stability)", {"failure": Failure.NO_GRASP_HOLDS}
             if lowest < MIN_OBJECT_HEIGHT_M:
                 return False, "the object would reach into the table at the handover pose (reach)", {}
-            if on_forearm:
-                return False, "the object would lie on the receiver's forearm at the handover pose (reach)", {}
             # Closed-form IK on the seed's arm branch, a few milliseconds a check (the
             # numerical solve takes tens, and fails slowly). The branch is the one a local
             # solver from the seed keeps to, and both poses on it let the carry between
@@ -436,6 +434,11 @@ def select_handover_grasp(
             why = (f"of the {len(candidates)} grasps that fit, {len(candidates) - geometric} can pick the object from the "
                    "table but would twist, creep or slide out of the grip when lifted or carried (stability)")
         result = GraspSelection(False, num_candidates=0, rejected=rejected, reason=f"no feasible grasp: {why}", failure=failure)
+    elif check_reach and on_forearm:
+        # Where the matching puts the object, whichever grasp holds it: no grasp can help.
+        result = GraspSelection(False, num_candidates=len(pickable_candidates), rejected=rejected, failure=Failure.GRASP_OUT_OF_REACH,
+                                reason="no feasible grasp: the object would lie on the receiver's forearm at the handover pose "
+                                       f"(within {FOREARM_OBJECT_CLEARANCE_M * 100:.0f} cm of it; reach)")
     else:
         result = select_grasp(list(pickable_candidates), imagined, gripper, size, selection, feasible, rejected)
     t_select = time.perf_counter() - t1
@@ -479,7 +482,7 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     After them, the same hands holding the object turned by each of its symmetries
     (``object_symmetries``); for an S0 object with none feasible off its usage region,
     all of these again with grasps on it allowed.
-    Returns that result and hand, or the first hand's result when none has one; the
+    Returns that result and hand, or the first tried's result when none has one; the
     timings add up every hand tried. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
+from handover.grasping.antipodal import FINGERS_SWAPPED
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
 from handover.planning.handover_grasp import (
@@ -119,10 +120,8 @@ class HandoverMotionPlan:
         return float(self.retreat.end_time())
 
 
-# The 2FG7 is symmetric about its approach axis (body and fingers mirror through it): the
-# same grasp with the fingers swapped is the gripper frame turned by pi about z_G, which
-# is wrist 3 turned by pi with the other joints, the gripper and the object where they were.
-FINGERS_SWAPPED = np.diag([-1.0, -1.0, 1.0, 1.0])
+# The same grasp with the fingers swapped (grasping.antipodal.FINGERS_SWAPPED) is wrist 3
+# turned by pi with the other joints, the gripper and the object where they were.
 WRIST_3 = 5
 # The move home comes after the handover (the person has the object): it counts for less.
 RETURN_HOME_WEIGHT = 0.5
@@ -231,7 +230,7 @@ def _slide_off(arm_empty: ArmModel, q: np.ndarray, X_WG: np.ndarray, limits: Mot
 
 def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: PiecewisePolynomial, approach_span,
                                   q_out: np.ndarray, home: Segment, limits: MotionLimits, hand_center_W,
-                                  distance_m: float, steps_s) -> tuple[tuple[float, PiecewisePolynomial], ...]:
+                                  distance_m: float, steps_s) -> tuple[tuple[tuple[float, PiecewisePolynomial], ...], list[Segment]]:
     """``HandoverMotionPlan.early_withdrawals``: from the delivery's joints ``steps_s``
     short of the final approach's end (``approach_span``, in the delivery), the fingers
     slide ``distance_m`` off along the gripper's axis, cross straight over to ``q_out``
@@ -508,6 +507,6 @@ def plan_handover_motion(
         max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
         withdrawal=withdrawal, withdrawal_spans=withdrawal_spans, withdrawal_failed=withdrawal_failed,
         early_withdrawals=early_withdrawals,
-        trajectory_counts={"return_home": len(home_segments), "withdrawal": len(withdrawal_segments),
+        trajectory_counts={"return_home": len(home_segments), "withdrawal": max(1, len(withdrawal_segments)),
                            "early_withdrawals": len(early_moves)},
     )

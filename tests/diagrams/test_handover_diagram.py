@@ -263,6 +263,7 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_bottle_over():
         # arrived between the palm and the fingers (palm frame: x towards the knuckles).
         assert r["checks"]["receiver_held_before_release"] and r["checks"]["receiver_holding_at_retreat"]
         assert 0.0 < r["checks"]["object_com_in_palm_at_arrival_m"][0] < 0.15
+        assert r["checks"]["plan_fallback"] in (0, 1, 2)  # the selected grasp, or a fallback
     # The planner's figures travel with the record: each trajectory's time within the total.
     from handover.planning.handover_motion import TRAJECTORIES
 
@@ -270,10 +271,11 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_bottle_over():
         assert set(TRAJECTORIES) <= set(r["planning_s"])
         assert sum(r["planning_s"][k] for k in TRAJECTORIES) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
     summary = summarise(records)
-    # Every trajectory counts once: the withdrawal's slide off and way home (none where it
-    # could not be planned: the retreat serves), each early withdrawal's slide off and crossing.
+    # Every trajectory counts once: the withdrawal's slide off and way home (one, the
+    # failed try, where it could not be planned: the retreat serves), each early
+    # withdrawal's slide off and crossing.
     counts = [r["planning_counts"] for r in records]
-    assert all(c["withdrawal"] in (0, 2) for c in counts) and any(c["early_withdrawals"] >= 2 for c in counts), counts
+    assert all(c["withdrawal"] in (1, 2) for c in counts) and any(c["early_withdrawals"] >= 2 for c in counts), counts
     planned = sum(c.get(k, 1) for c in counts for k in TRAJECTORIES)
     assert summary["planning_trajectories"] == planned and summary["median_planning_per_trajectory_s"] > 0
     # The simulation's own speed: the simulated span, per wall second less the stages' computation.
