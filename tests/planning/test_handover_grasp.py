@@ -92,23 +92,29 @@ def test_a_grasp_whose_approach_runs_the_gripper_into_the_object_is_found_on_its
     assert checked == 3
 
 
-def test_an_everyday_object_is_held_on_its_usage_region_only_when_nothing_off_it_is_feasible():
-    # A can's lid and foot (off its usage region, the body) hold no grasp that survives
-    # the carry; the selection then grips the body, away from the receiving hand.
+def _can_on_the_table_and_a_right_hand():
+    """The can where the handover scenario lays it, a receiving right hand (seed 34) and
+    the prior's imagined hand for its grasp type."""
     from handover.diagrams.scenario import load_scenario, scenario_path
     from handover.diagrams.station import object_pose_on_table
     from handover.hand import sample_receiving_hand
     from handover.imagery.prior import prior_imagined_hand
-    from handover.planning.handover_grasp import select_over_imagined_hands
 
     scenario = load_scenario(scenario_path("handover"))
     scenario.object.id = "can"
-    X_WO = object_pose_on_table(scenario).GetAsMatrix4()
     obj = load_object("can")
     real = sample_receiving_hand(np.random.default_rng(34), side="right", beta=np.zeros(10))
+    return obj, object_pose_on_table(scenario).GetAsMatrix4(), real, prior_imagined_hand(obj, "right", real.grasp_type)
+
+
+def test_an_everyday_object_is_held_on_its_usage_region_only_when_nothing_off_it_is_feasible():
+    # A can's lid and foot (off its usage region, the body) hold no grasp that survives
+    # the carry; the selection then grips the body, away from the receiving hand.
+    from handover.planning.handover_grasp import select_over_imagined_hands
+
+    obj, X_WO, real, imagined = _can_on_the_table_and_a_right_hand()
     forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
-    hands = [prior_imagined_hand(obj, "right", real.grasp_type)]
-    result, _ = select_over_imagined_hands(obj, hands, real.frame, FingerMounting.OUTWARD, X_WO,
+    result, _ = select_over_imagined_hands(obj, [imagined], real.frame, FingerMounting.OUTWARD, X_WO,
                                            real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=34)
     assert result.selection.feasible, result.selection.reason
     assert obj.part_usage[obj.part_labels(result.selection.grasp.contact_points_O_m)].any()  # on the body
@@ -118,25 +124,16 @@ def test_an_everyday_object_is_held_on_its_usage_region_only_when_nothing_off_it
 def test_a_handover_pose_that_would_lay_the_object_on_the_forearm_is_refused():
     # The object goes into the hand, never onto the arm: with the forearm run through
     # where the matching puts the object, no grasp is feasible, and the reason says why.
-    from handover.diagrams.scenario import load_scenario, scenario_path
-    from handover.diagrams.station import object_pose_on_table
     from handover.grasping.matching import matching_transform
-    from handover.hand import sample_receiving_hand
-    from handover.imagery.prior import prior_imagined_hand
     from handover.planning.handover_grasp import select_handover_grasp
 
-    scenario = load_scenario(scenario_path("handover"))
-    scenario.object.id = "can"
-    X_WO = object_pose_on_table(scenario).GetAsMatrix4()
-    obj = load_object("can")
-    real = sample_receiving_hand(np.random.default_rng(34), side="right", beta=np.zeros(10))
-    hands = [prior_imagined_hand(obj, "right", real.grasp_type)]
-    H = matching_transform(hands[0].frame_O, real.frame)
+    obj, X_WO, real, imagined = _can_on_the_table_and_a_right_hand()
+    H = matching_transform(imagined.frame_O, real.frame)
     centre_W = H[:3, :3] @ np.asarray(obj.com_O_m) + H[:3, 3]
     across = np.cross(real.frame.direction, [0.0, 0.0, 1.0])
     forearm = (centre_W - 0.12 * across, centre_W + 0.12 * across)
     # (On the can's body: off it, on its lid and foot, no grasp survives the carry.)
-    result = select_handover_grasp(obj, hands[0], real.frame, FingerMounting.OUTWARD, X_WO, real_hand_vertices_W=real.vertices_W_m,
+    result = select_handover_grasp(obj, imagined, real.frame, FingerMounting.OUTWARD, X_WO, real_hand_vertices_W=real.vertices_W_m,
                                    forearm_W=forearm, seed=34, avoid_usage_region=False)
     assert not result.selection.feasible
     assert "lie on the receiver's forearm" in result.selection.reason, result.selection.reason

@@ -7,10 +7,7 @@ from pydrake.math import RotationMatrix
 
 from handover.diagrams.scenario import HOME_JOINT_POSITIONS_RAD
 from handover.grasping.matching import place_handover
-from handover.hand import sample_receiving_hand
-from handover.imagery.prior import prior_imagined_hand
-from handover.objects import load_object
-from handover.planning.handover_grasp import carry_tilt, select_handover_grasp
+from handover.planning.handover_grasp import carry_tilt
 from handover.planning.handover_motion import FINGERS_SWAPPED, _towards_base, plan_handover_motion, wrist_turn_for_shorter_moves
 from handover.planning.trajectory import MotionLimits, PlanningError
 
@@ -18,13 +15,8 @@ X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0
 
 
 @pytest.fixture(scope="module")
-def handover():
-    obj = load_object("hammer")
-    imagined = prior_imagined_hand(obj, "right")
-    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
-    sel = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
-    assert sel.feasible, sel.reason
-    return obj, imagined, real, sel
+def handover(hammer_handover):  # (tests/conftest.py; the hammer lies at X_WO_TABLE)
+    return hammer_handover
 
 
 def _plan(obj, imagined, real, sel, X_OG, seed_turn_rad=0.0):

@@ -21,13 +21,7 @@ from handover.types import HandObservation
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 
-@pytest.fixture(scope="module")
-def hammer_handover():
-    obj = load_object("hammer")
-    imagined = prior_imagined_hand(obj, "right")
-    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
-    selection = select_handover_grasp(obj, imagined, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m).selection
-    return obj, imagined, real, selection
+# (``hammer_handover``, tests/conftest.py: the hammer lies at X_WO_TABLE.)
 
 
 @pytest.mark.parametrize("object_id", ["hammer", "screwdriver"])
