@@ -90,7 +90,7 @@ def perceive_hand(views: list[RgbdView] | RgbdView, config: HandPerceptionConfig
         )
     other = [c for s, c in fit.cost_by_side.items() if s != fit.side]
     margin = (other[0] - fit.cost) / max(fit.cost, 1e-12) if other else float("nan")
-    scene = np.concatenate([scene_points(v, m, config.segmentation) for v, m in zip(views, seg.masks)])
+    scene = np.concatenate([scene_points(v, m) for v, m in zip(views, seg.scene_masks)])
     forearm = fit_forearm(scene, fit.keypoints_W_m[0], frame.direction, config.forearm)
     return HandObservation(
         found=True,

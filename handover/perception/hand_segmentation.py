@@ -74,13 +74,15 @@ class SegmentationConfig:
 
 @dataclass(frozen=True)
 class Segmentation:
-    """Per view: the hand mask; fused: world points (N, 3), the index of the view each
-    came from, and the camera positions in the world."""
+    """Per view: the hand mask (and the scene's, ``scene_points``); fused: world points
+    (N, 3), the index of the view each came from, and the camera positions in the world."""
 
     masks: tuple[np.ndarray, ...]
     points_W_m: np.ndarray
     view_index: np.ndarray
     camera_positions_W_m: np.ndarray
+    # Per view: the rest above the table (not the hand, not skin, not a known object).
+    scene_masks: tuple[np.ndarray, ...] = ()
 
 
 def validate_view(view: RgbdView) -> None:
@@ -184,41 +186,50 @@ def _above_table(view: RgbdView, config: SegmentationConfig) -> np.ndarray:
     return valid
 
 
-def scene_points(view: RgbdView, hand_mask: np.ndarray, config: SegmentationConfig = SegmentationConfig()) -> np.ndarray:
-    """World points (N, 3) above the table in one view that are neither the hand (its
-    mask, and skin colour) nor a known object: where the forearm is looked for."""
-    keep = _above_table(view, config) & ~hand_mask & ~skin_mask(view.color_rgba, config)
-    rows, cols = np.nonzero(keep)
+def scene_points(view: RgbdView, scene_mask: np.ndarray) -> np.ndarray:
+    """World points (N, 3) of a view's ``Segmentation.scene_masks`` entry: above the table,
+    neither the hand nor skin-coloured nor a known object; where the forearm is looked for."""
+    rows, cols = np.nonzero(scene_mask)
     return backproject(view, rows, cols)
 
 
 def segment_view(view: RgbdView, config: SegmentationConfig = SegmentationConfig()) -> tuple[np.ndarray, np.ndarray]:
     """(mask (H, W) bool, world points (N, 3)) of the hand in one view."""
-    cand = skin_mask(view.color_rgba, config) & _above_table(view, config)
+    mask, points, _ = _segment_view(view, config)
+    return mask, points
+
+
+def _segment_view(view: RgbdView, config: SegmentationConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``segment_view``'s mask and points, and the view's scene mask (above the table,
+    neither the hand nor skin)."""
+    above, skin = _above_table(view, config), skin_mask(view.color_rgba, config)
+    cand = skin & above
     if config.open_kernel_px > 1:
         k = np.ones((config.open_kernel_px, config.open_kernel_px), np.uint8)
         cand = cv2.morphologyEx(cand.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)
     num, labels, stats, _ = cv2.connectedComponentsWithStats(cand.astype(np.uint8), connectivity=8)
+    scene = above & ~skin
     if num <= 1:
-        return np.zeros_like(cand), np.zeros((0, 3))
+        return np.zeros_like(cand), np.zeros((0, 3)), scene
     areas = stats[1:, cv2.CC_STAT_AREA]
     largest = areas.max()
     if largest < config.min_component_px:
-        return np.zeros_like(cand), np.zeros((0, 3))
+        return np.zeros_like(cand), np.zeros((0, 3)), scene
     good = np.nonzero((areas >= config.component_keep_ratio * largest) & (areas >= config.min_component_px))[0] + 1
     lut = np.zeros(num, bool)
     lut[good] = True
     mask = lut[labels]
     rows, cols = np.nonzero(mask)
-    return mask, backproject(view, rows, cols)
+    return mask, backproject(view, rows, cols), scene & ~mask
 
 
 def segment_hand(views: list[RgbdView], config: SegmentationConfig = SegmentationConfig()) -> Segmentation:
     """Segment every view and fuse the world points into one cloud."""
-    masks, clouds, idx = [], [], []
+    masks, clouds, idx, scenes = [], [], [], []
     for i, view in enumerate(views):
-        m, p = segment_view(view, config)
+        m, p, scene = _segment_view(view, config)
         masks.append(m)
+        scenes.append(scene)
         clouds.append(p)
         idx.append(np.full(len(p), i))
     pts = np.concatenate(clouds) if clouds else np.zeros((0, 3))
@@ -228,4 +239,5 @@ def segment_hand(views: list[RgbdView], config: SegmentationConfig = Segmentatio
         near = np.linalg.norm(pts - med, axis=1) < config.max_hand_extent_m
         pts, vi = pts[near], vi[near]
     cams = np.array([np.asarray(v.X_WC, float)[:3, 3] for v in views]).reshape(-1, 3)
-    return Segmentation(masks=tuple(masks), points_W_m=pts, view_index=vi.astype(int), camera_positions_W_m=cams)
+    return Segmentation(masks=tuple(masks), points_W_m=pts, view_index=vi.astype(int), camera_positions_W_m=cams,
+                        scene_masks=tuple(scenes))

@@ -22,7 +22,7 @@ from handover.grasping.antipodal import FINGERS_SWAPPED
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
 from handover.planning.handover_grasp import (
-    FOREARM_OBJECT_CLEARANCE_M, FOREARM_RADIUS_M, PREGRASP_DISTANCE_M, backed_off, hand_obstacles,
+    FOREARM_OBJECT_CLEARANCE_M, FOREARM_RADIUS_M, PREGRASP_DISTANCE_M, backed_off, carry_tilt, hand_obstacles,
 )
 from handover.planning.trajectory import (
     MotionLimits,
@@ -510,3 +510,26 @@ def plan_handover_motion(
         trajectory_counts={"return_home": len(home_segments), "withdrawal": max(1, len(withdrawal_segments)),
                            "early_withdrawals": len(early_moves)},
     )
+
+
+def plan_over_grasps(selection, X_WG_selected: np.ndarray, object_model, **plan_kwargs) -> tuple[HandoverMotionPlan, int]:
+    """The selected grasp's handover motion, or where it cannot be planned, the first of
+    the selection's fallbacks (``GraspSelection.fallbacks``) that can: the plan and which
+    (0 the selected grasp, k the k-th fallback). The object's pose at the handover is the
+    matching's whichever grasp holds it, so a fallback's TCP pose there is that pose
+    times its own X_OG (``X_WG_selected``: the selected grasp's). Raises the selected
+    grasp's ``PlanningError`` when none can be planned, its reason saying the fallbacks
+    failed too. ``plan_kwargs``: the rest of ``plan_handover_motion``'s arguments."""
+    X_WO_handover = np.asarray(X_WG_selected, float) @ np.linalg.inv(selection.grasp.X_OG)
+    first_error = None
+    for k, option in enumerate((selection, *selection.fallbacks)):
+        try:
+            plan = plan_handover_motion(
+                object_model=object_model, X_OG=option.grasp.X_OG, X_WG_handover=X_WO_handover @ option.grasp.X_OG,
+                carry_tilt=carry_tilt(option.grasp, object_model), q_handover_seed=option.q_handover_rad,
+                q_pick_seed=option.q_pick_rad, **plan_kwargs)
+            return plan, k
+        except PlanningError as e:
+            first_error = first_error or e
+    others = f" (and for the {len(selection.fallbacks)} fallback grasps)" if selection.fallbacks else ""
+    raise PlanningError(first_error.segment, first_error.reason + others)

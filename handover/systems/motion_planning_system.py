@@ -8,7 +8,8 @@ Inputs: ``request`` (1: planning reruns only when it changes), ``object_id`` (st
 start). Outputs, from state: ``motion_plan`` (MotionPlanResult) and ``answered``.
 
 Where the selected grasp's motion cannot be planned, the selection's fallback grasps are
-planned in turn (``MotionPlanResult.fallback`` says which one the plan carries out).
+planned in turn (``handover_motion.plan_over_grasps``; ``MotionPlanResult.fallback`` says
+which one the plan carries out).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from handover.objects import load_object
-from handover.planning.handover_grasp import carry_tilt, observed_hand_obstacles
-from handover.planning.handover_motion import HandoverMotionConfig, plan_handover_motion
+from handover.planning.handover_grasp import observed_hand_obstacles
+from handover.planning.handover_motion import HandoverMotionConfig, plan_over_grasps
 from handover.planning.trajectory import PlanningError
 from handover.systems.requests import RequestGate
 from handover.types import FingerMounting, GraspSelection, HandObservation, MotionPlanResult
@@ -54,29 +55,17 @@ class MotionPlanningSystem(LeafSystem):
             result = MotionPlanResult(False, segment="inputs", reason="no feasible grasp or no receiving hand to plan for")
         else:
             hand_vertices, forearm = observed_hand_obstacles(real)
-            obj = load_object(self._object_id.Eval(context))
-            # The object's pose at the handover is the matching's, whichever grasp holds it:
-            # a fallback grasp's TCP pose there is that pose times its own X_OG.
-            X_WG = self._X_WG.Eval(context).GetAsMatrix4()
-            X_WO_handover = X_WG @ np.linalg.inv(selection.grasp.X_OG)
-            first_error = None
-            for k, option in enumerate((selection, *selection.fallbacks)):
-                try:
-                    plan = plan_handover_motion(
-                        mounting=self._mounting, q_start=self._state.Eval(context)[:6], q_home=self._q_home,
-                        object_model=obj, carry_tilt=carry_tilt(option.grasp, obj),
-                        X_WO_table=self._X_WO.Eval(context).GetAsMatrix4(), X_OG=option.grasp.X_OG,
-                        X_WG_handover=X_WO_handover @ option.grasp.X_OG, hand_vertices_W=hand_vertices,
-                        forearm_W=forearm, hand_center_W=real.frame.center_m, palm_normal_W=real.frame.palm_normal,
-                        table_size_m=self._table[0], table_center_xy_m=self._table[1], q_handover_seed=option.q_handover_rad,
-                        config=self._config, q_pick_seed=option.q_pick_rad,
-                    )
-                    result = MotionPlanResult(True, plan, planning_s=time.perf_counter() - t0, grasp=option.grasp, fallback=k)
-                    break
-                except PlanningError as e:
-                    first_error = first_error or e
-            else:
-                others = f" (and for the {len(selection.fallbacks)} fallback grasps)" if selection.fallbacks else ""
-                result = MotionPlanResult(False, segment=first_error.segment, reason=first_error.reason + others,
-                                          planning_s=time.perf_counter() - t0)
+            try:
+                plan, fallback = plan_over_grasps(
+                    selection, self._X_WG.Eval(context).GetAsMatrix4(), load_object(self._object_id.Eval(context)),
+                    mounting=self._mounting, q_start=self._state.Eval(context)[:6], q_home=self._q_home,
+                    X_WO_table=self._X_WO.Eval(context).GetAsMatrix4(), hand_vertices_W=hand_vertices, forearm_W=forearm,
+                    hand_center_W=real.frame.center_m, palm_normal_W=real.frame.palm_normal, table_size_m=self._table[0],
+                    table_center_xy_m=self._table[1], config=self._config,
+                )
+                options = (selection, *selection.fallbacks)
+                result = MotionPlanResult(True, plan, planning_s=time.perf_counter() - t0, grasp=options[fallback].grasp,
+                                          fallback=fallback)
+            except PlanningError as e:
+                result = MotionPlanResult(False, segment=e.segment, reason=e.reason, planning_s=time.perf_counter() - t0)
         state.get_mutable_abstract_state(self._result).set_value(result)

@@ -14,7 +14,7 @@ from handover.objects import load_object
 from handover.planning.handover_grasp import select_handover_grasp
 from handover.planning.handover_motion import FINGERS_SWAPPED
 from handover.planning.trajectory import PlanningError
-from handover.systems import motion_planning_system
+from handover.planning import handover_motion
 from handover.systems.motion_planning_system import MotionPlanningSystem
 from handover.types import HandObservation
 
@@ -67,7 +67,7 @@ def _planner_context(obj, imagined, real, selection):
 
 def test_a_grasp_whose_motion_cannot_be_planned_gives_way_to_the_first_fallback(hammer_handover, monkeypatch):
     obj, imagined, real, selection = hammer_handover
-    real_plan = motion_planning_system.plan_handover_motion
+    real_plan = handover_motion.plan_handover_motion
     refused = selection.grasp.X_OG.tobytes()
 
     def refuses_the_selected_grasp(**kw):
@@ -75,7 +75,7 @@ def test_a_grasp_whose_motion_cannot_be_planned_gives_way_to_the_first_fallback(
             raise PlanningError("carry to the person", "no collision-free trajectory (for the test)")
         return real_plan(**kw)
 
-    monkeypatch.setattr(motion_planning_system, "plan_handover_motion", refuses_the_selected_grasp)
+    monkeypatch.setattr(handover_motion, "plan_handover_motion", refuses_the_selected_grasp)
     system, context, placement = _planner_context(obj, imagined, real, selection)
     system.ExecuteForcedEvents(context)
     result = system.GetOutputPort("motion_plan").Eval(context)
@@ -94,7 +94,7 @@ def test_when_no_grasp_can_be_planned_the_first_reason_is_given(hammer_handover,
     def refuses(**kw):
         raise PlanningError("lift", "the straight line needs a joint flip (for the test)")
 
-    monkeypatch.setattr(motion_planning_system, "plan_handover_motion", refuses)
+    monkeypatch.setattr(handover_motion, "plan_handover_motion", refuses)
     system, context, _ = _planner_context(obj, imagined, real, selection)
     system.ExecuteForcedEvents(context)
     result = system.GetOutputPort("motion_plan").Eval(context)
