@@ -130,10 +130,11 @@ def _grasp_report(object_id: str, hand: str, args, imaginer=None) -> dict:
         from handover.types import Hand
 
         imagination = imaginer.imagine(render_task(obj.id, Hand(hand)), obj.sample_point_cloud(1024, args.seed),
-                                       samples=4, seed=args.seed, grasp_type=real.grasp_type)
+                                       samples=8, oversample=1.0, seed=args.seed, grasp_type=real.grasp_type)
         hands = list(imagination.hands)
     t_imagine = time.perf_counter() - t0
-    # The imagined hands best first: the first for which a grasp is feasible is kept.
+    # The imagined hands best first (all 8 generated, as the diagram's imagery stage keeps
+    # them): the first for which a grasp is feasible is kept.
     X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
     result, imagined = select_over_imagined_hands(
         obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed)

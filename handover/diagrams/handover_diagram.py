@@ -65,7 +65,7 @@ def check_timing(motion_config, sequencer_config) -> None:
 
 
 def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = False, intent_backend=None,
-                        imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 4,
+                        imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 8,
                         selection=None, avoid_usage_region: bool = True, motion_config=None, sequencer_config=None):
     """The end-to-end handover Diagram for ``scenario``. ``intent_backend`` defaults to the
     embedded (offline) one, ``imaginer`` to the shipped diffusion model. ``motion_config``

@@ -134,16 +134,22 @@ class HandImaginer:
         perceived_side: Hand | str | None = None,
         grasp_type: ReceivingGraspType | str | None = None,
         refine: bool = True,
+        oversample: float | None = None,
     ) -> Imagination:
         """K imagined hands for ``task`` around ``cloud`` (object frame). ``grasp_type``
         is the receiving type to imagine (the perceived hand's, when known); without one
-        the samples cycle through the three types. Torch runs on ``num_threads`` threads
-        whatever the machine has, so a seed gives the same hands everywhere."""
+        the samples cycle through the three types. ``samples * oversample`` hands are
+        generated and the best ``samples`` kept (``oversample``: this imaginer's when None).
+        Torch runs on ``num_threads`` threads whatever the machine has, so a seed gives the
+        same hands everywhere."""
+        oversample = self.oversample if oversample is None else float(oversample)
+        if not oversample >= 1.0:
+            raise ImageryInputError(f"oversample must be at least 1 (generate at least the samples kept), got {oversample!r}")
         with torch_threads(self.num_threads):
-            return self._imagine(task, cloud, samples, seed, perceived_side, grasp_type, refine)
+            return self._imagine(task, cloud, samples, seed, perceived_side, grasp_type, refine, oversample)
 
     @torch.no_grad()
-    def _imagine(self, task, cloud, samples, seed, perceived_side, grasp_type, refine) -> Imagination:
+    def _imagine(self, task, cloud, samples, seed, perceived_side, grasp_type, refine, oversample) -> Imagination:
         t_start = time.perf_counter()
         if not isinstance(samples, int) or samples < 1:
             raise ImageryInputError(f"samples must be a positive integer, got {samples!r}")
@@ -158,7 +164,7 @@ class HandImaginer:
         x, centroid = object_cloud_tensor(pts, nrm)
         # Imagine more than asked and keep the best (least penetration, most contact on
         # the usage region): a cheap way to trade a little time for reliability.
-        k = max(samples, int(np.ceil(samples * self.oversample)))
+        k = max(samples, int(np.ceil(samples * oversample)))
         if grasp_type is None:
             types = [GRASP_TYPES[(i + seed) % 3] for i in range(k)]
         else:

@@ -10,6 +10,8 @@ failed) and ``imagined_hand`` (ImaginedHand: the best sample, in the object fram
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -25,10 +27,16 @@ def _empty_cloud() -> ObjectPointCloud:
 
 
 class ImaginationSystem(LeafSystem):
-    def __init__(self, imaginer=None, *, samples: int = 4, seed: int = 0, period_s: float = 0.05):
+    def __init__(self, imaginer=None, *, samples: int = 8, oversample: float | None = 1.0, seed: int = 0,
+                 period_s: float = 0.05):
         """``imaginer``: anything with ``imagine(task, cloud, samples, seed, perceived_side,
         grasp_type) -> Imagination`` — the shipped diffusion model (default), the
-        ``PriorImaginer`` baseline, or a user's own (e.g. Text2HOI with MANO)."""
+        ``PriorImaginer`` baseline, or a user's own (e.g. Text2HOI with MANO).
+        ``oversample`` goes to an imaginer whose ``imagine`` takes one (the shipped model
+        generates ``samples * oversample`` and keeps the best; None: its own). By default
+        the stage keeps all 8 it generates, best first: grasp selection tries them in
+        order and stops at the first it can carry out, so the later ones cost nothing
+        unless the better ones fail (the first 4 are the 4 best of 8 it kept before)."""
         super().__init__()
         self._gate = RequestGate(self, self._update, period_s)
         if imaginer is None:
@@ -37,6 +45,8 @@ class ImaginationSystem(LeafSystem):
             imaginer = HandImaginer.load()
         self._imaginer = imaginer
         self._samples = samples
+        takes_oversample = "oversample" in inspect.signature(imaginer.imagine).parameters
+        self._imagine_kwargs = {"oversample": oversample} if oversample is not None and takes_oversample else {}
         self._seed = seed
         self._task = self.DeclareAbstractInputPort("task", AbstractValue.Make(""))
         self._cloud = self.DeclareAbstractInputPort("object_cloud", AbstractValue.Make(_empty_cloud()))
@@ -55,7 +65,7 @@ class ImaginationSystem(LeafSystem):
         perceived_side = real.side if real.found else None
         grasp_type = nearest_receiving_type(real.pose.theta_rad, real.pose.side) if real.found and real.pose is not None else None
         try:
-            result = self._imaginer.imagine(task, self._cloud.Eval(context), samples=self._samples,
+            result = self._imaginer.imagine(task, self._cloud.Eval(context), samples=self._samples, **self._imagine_kwargs,
                                             seed=self._seed + int(seq), perceived_side=perceived_side, grasp_type=grasp_type)
         except ImageryInputError as e:
             result = Imagination(False, task, reason=str(e))

@@ -67,6 +67,20 @@ def test_a_seed_gives_the_same_hands_whatever_threads_torch_was_given(imaginer):
         np.testing.assert_array_equal(a.keypoints_O_m, b.keypoints_O_m)
 
 
+def test_keeping_every_hand_generated_keeps_the_best_first(imaginer):
+    # The handover's imagery stage keeps all 8 it generates (oversample 1), best first: its
+    # first 4 are the 4 best of the same 8, which the default (oversample 2) keeps.
+    cloud = load_object("drill").sample_point_cloud(1024, 0)
+    task = "Pass the cordless drill to the right hand of human"
+    four = imaginer.imagine(task, cloud, samples=4, seed=5)
+    eight = imaginer.imagine(task, cloud, samples=8, seed=5, oversample=1.0)
+    assert len(eight.hands) == 8
+    for a, b in zip(four.hands, eight.hands[:4]):
+        np.testing.assert_array_equal(a.keypoints_O_m, b.keypoints_O_m)
+    with pytest.raises(ImageryInputError, match="oversample"):
+        imaginer.imagine(task, cloud, samples=2, oversample=0.5)
+
+
 def test_receiving_type_is_honoured(imaginer):
     cloud = load_object("hammer").sample_point_cloud(1024, 0)
     r = imaginer.imagine("Pass the hammer to the right hand of human", cloud, samples=2, seed=1,
