@@ -137,7 +137,8 @@ def _grasp_report(object_id: str, hand: str, args, imaginer=None) -> dict:
     # them): the first for which a grasp is feasible is kept.
     X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
     result, imagined = select_over_imagined_hands(
-        obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed)
+        obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,
+        real_hand_pose=real.pose)
     sel = result.selection
     out = {
         "object": obj.id,

@@ -174,6 +174,7 @@ def select_grasp(
     t1 = time.perf_counter()
     reasons: dict[str, int] = {}
     unstable = False  # a grasp failed for not holding, not for reach
+    near_hand = 0  # grasps that failed for coming too near the hand (``feasible`` says so)
     checked = 0
     found: list[GraspSelection] = []
     for i in itertools.islice(itertools.chain([first], clear), config.max_feasibility_checks):
@@ -193,6 +194,7 @@ def select_grasp(
         if not found:
             reasons[why] = reasons.get(why, 0) + 1
             unstable |= (extras or {}).get("failure") == Failure.NO_GRASP_HOLDS
+            near_hand += (extras or {}).get("failure") == Failure.GRASP_NEAR_HAND
     note_close()
     if found:
         return dataclasses.replace(
@@ -201,9 +203,12 @@ def select_grasp(
         )
     rejected.update(reasons)
     why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
+    # The first check failed names the class: holding, else the hand in the way of every
+    # grasp tried, else reach.
+    failure = Failure.NO_GRASP_HOLDS if unstable else Failure.GRASP_NEAR_HAND if near_hand == checked else Failure.GRASP_OUT_OF_REACH
+    kind = {Failure.NO_GRASP_HOLDS: "reach", Failure.GRASP_NEAR_HAND: "safe", Failure.GRASP_OUT_OF_REACH: "reach"}[failure]
     return GraspSelection(
-        False, num_candidates=len(candidates), rejected=rejected,
-        failure=Failure.NO_GRASP_HOLDS if unstable else Failure.GRASP_OUT_OF_REACH,
-        reason=f"no feasible grasp: the {checked} best grasps clear of the hand fail (reach): {why}",
+        False, num_candidates=len(candidates), rejected=rejected, failure=failure,
+        reason=f"no feasible grasp: the {checked} best grasps clear of the hand fail ({kind}): {why}",
         timings_s={"objective_s": t_objective, "feasibility_s": time.perf_counter() - t1},
     )

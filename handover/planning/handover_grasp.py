@@ -18,7 +18,8 @@ from pydrake.math import RotationMatrix
 from handover.grasping import grasp_kernel
 from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support, sample_antipodal_grasps
 from handover.grasping.matching import matching_transform, place_handover, turned_imagined_hand
-from handover.grasping.selection import SelectionConfig, select_grasp
+from handover.grasping.selection import SelectionConfig, gripper_hand_clearance, select_grasp
+from handover.hand.closing import closing_sweep_vertices
 from handover.objects.symmetry import object_symmetries
 from handover.planning.approach import capsule_clearance
 from handover.planning.arm_model import ArmModel
@@ -33,11 +34,24 @@ from handover.planning.pick import (
 )
 from handover.pointsets import farthest_point_indices
 
+# After the release the fingers back off this far along the gripper's axis before the
+# arm turns for home: past the pads' 45 mm length from a grasp at their middle, 3.75 cm
+# clear of where they held the object.
+WITHDRAW_DISTANCE_M = 0.06
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 MIN_CARRY_TORQUE_MARGIN = 1.5  # along the carry, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
-from handover.types import Failure, FingerMounting, GraspCandidate, GraspSelection, HandFrame, HandoverPlacement, ImaginedHand
+from handover.types import (
+    Failure,
+    FingerMounting,
+    GraspCandidate,
+    GraspSelection,
+    HandFrame,
+    HandoverPlacement,
+    HandPose,
+    ImaginedHand,
+)
 
 
 @dataclass(frozen=True)
@@ -341,9 +355,12 @@ def select_handover_grasp(
     selection: SelectionConfig = SelectionConfig(),
     avoid_usage_region: bool = True,
     reach: ReachCheck | None = None,
+    real_hand_pose: HandPose | None = None,
 ) -> HandoverGraspResult:
     """``reach``: the reach checks' obstacles (``reach_check``), when the caller already
-    has them for this hand; else they are made here."""
+    has them for this hand; else they are made here. ``real_hand_pose``: the perceived
+    hand's fitted pose (world); with it, a grasp the receiver's fingers would close onto
+    as they take the object (``closing_sweep_vertices``) is passed over."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
     table_key = _pose_key(X_WO_table)
@@ -375,7 +392,14 @@ def select_handover_grasp(
         on_forearm = forearm_W is not None and capsule_clearance(
             object_model.mesh_vertices_O() @ H[:3, :3].T + H[:3, 3], (*forearm_W, FOREARM_RADIUS_M)) < FOREARM_OBJECT_CLEARANCE_M
 
+        closing_O = None
+        if real_hand_pose is not None and selection.strategy != "quality":  # "quality": the ablation ignores the hand
+            closing_O = _closing_fingers_O(object_model, real_hand_pose, H, num_points, seed)
+
         def feasible(g: GraspCandidate):
+            if closing_O is not None and _clearance_to_closing_fingers_m(g, closing_O, gripper) < CLOSING_FINGERS_CLEARANCE_M:
+                return (False, "the receiver's fingers would close onto the gripper as they take the object (safe)",
+                        {"failure": Failure.GRASP_NEAR_HAND})
             margin = gravity_torque_margin(g, H, com, object_model.mass_kg, force)
             capped = gravity_torque_margins([g], H, com, object_model.mass_kg, force, CARRY_PATCH_RADIUS_CAP_M)[0]
             if margin < MIN_TORQUE_MARGIN or capped < MIN_CARRY_TORQUE_MARGIN:
@@ -456,6 +480,33 @@ def select_handover_grasp(
     )
 
 
+# The gripper keeps this clear of where the receiver's fingers will close. The prediction
+# is rough (the perceived pose's error, the person's own way of closing): at 5 mm the
+# simulated receiver's fingers still met the gripper in every one of ten cans tried.
+CLOSING_FINGERS_CLEARANCE_M = 0.015
+
+
+@lru_cache(maxsize=64)
+def _surface_points_O(object_model, num_points: int, seed: int) -> np.ndarray:
+    return np.asarray(object_model.sample_point_cloud(num_points, seed).points_O_m, float)
+
+
+def _clearance_to_closing_fingers_m(g: GraspCandidate, closing_O: np.ndarray, gripper: GripperGeometry) -> float:
+    """The gripper's clearance from the closing hand at the grasp and as it slides back off
+    the object along its axis after the release (``WITHDRAW_DISTANCE_M``, in steps)."""
+    backed = [dataclasses.replace(g, X_OG=backed_off(g.X_OG, d)) for d in np.linspace(0.0, WITHDRAW_DISTANCE_M, 4)]
+    return float(gripper_hand_clearance(backed, closing_O, gripper).min())
+
+
+def _closing_fingers_O(object_model, real_hand_pose: HandPose, H: np.ndarray, num_points: int, seed: int) -> np.ndarray:
+    """The receiver's hand as it closes on the object that the matching placed at H
+    (``closing_sweep_vertices``), in the object's frame."""
+    points_O = _surface_points_O(object_model, num_points, seed)
+    sweep_W = closing_sweep_vertices(real_hand_pose, points_O @ H[:3, :3].T + H[:3, 3])
+    H_inv = np.linalg.inv(H)
+    return sweep_W @ H_inv[:3, :3].T + H_inv[:3, 3]
+
+
 # An imagined configuration that would leave the object farther than this from the
 # receiving point (``hand.receiving_point``: where the receiver takes it) is tried after
 # those that do not; the margin under the benchmark's 10 cm is for the perceived hand's error.
@@ -472,7 +523,7 @@ def object_distance_to_point_m(object_model, imagined: ImaginedHand, real_hand: 
 
 def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray, *,
                                real_hand_vertices_W: np.ndarray | None = None, forearm_W=None, check_reach: bool = True,
-                               receiving_point_W: np.ndarray | None = None,
+                               receiving_point_W: np.ndarray | None = None, real_hand_pose: HandPose | None = None,
                                **selection_kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
     """The imagined hands best first: the first for which a grasp is feasible is kept (the
     imagery proposes several configurations; the robot uses the first it can carry out).
@@ -513,7 +564,7 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     for kwargs, imagined in candidates():
         result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
                                        real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
-                                       check_reach=check_reach, reach=reach, **kwargs)
+                                       check_reach=check_reach, reach=reach, real_hand_pose=real_hand_pose, **kwargs)
         total += result.timings_s.get("total_s", 0.0)
         tried += 1
         first = first or (result, imagined)

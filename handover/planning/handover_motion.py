@@ -22,7 +22,8 @@ from handover.grasping.antipodal import FINGERS_SWAPPED
 from handover.planning.approach import ApproachOption, rank_approaches
 from handover.planning.arm_model import ArmModel
 from handover.planning.handover_grasp import (
-    FOREARM_OBJECT_CLEARANCE_M, FOREARM_RADIUS_M, PREGRASP_DISTANCE_M, backed_off, carry_tilt, hand_obstacles,
+    FOREARM_OBJECT_CLEARANCE_M, FOREARM_RADIUS_M, PREGRASP_DISTANCE_M, WITHDRAW_DISTANCE_M, backed_off, carry_tilt,
+    hand_obstacles,
 )
 from handover.planning.trajectory import (
     MotionLimits,
@@ -56,10 +57,7 @@ class HandoverMotionConfig:
     # The carry's inertia dies out at the flange within 0.1 s; then the sequencer reads
     # the load at rest over the pause's last SequencerConfig.touch_baseline_s.
     settle_before_hand_s: float = 0.2
-    # After the release the fingers back off this far along the gripper's axis before the
-    # arm turns for home: past the pads' 45 mm length from a grasp at their middle, 3.75 cm
-    # clear of where they held the object.
-    withdraw_distance_m: float = 0.06
+    withdraw_distance_m: float = WITHDRAW_DISTANCE_M  # the fingers' slide back off the object after the release
     # Where the hand stops the final approach short of the handover pose, the fingers slide
     # off from there: withdrawals planned from these many seconds short of its end (the
     # sequencer backs off to the nearest one before where the push began).

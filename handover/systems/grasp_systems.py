@@ -77,7 +77,7 @@ class GraspSelectionSystem(LeafSystem):
                     real_hand_vertices_W=hand_surface, forearm_W=forearm,
                     receiving_point_W=None if real.keypoints_W_m is None else receiving_point(real.keypoints_W_m,
                                                                                               real.frame.palm_normal),
-                    check_reach=self._check_reach, seed=self._seed, selection=self._selection,
+                    real_hand_pose=real.pose, check_reach=self._check_reach, seed=self._seed, selection=self._selection,
                     avoid_usage_region=self._avoid_usage_region,
                 )
                 result = found.selection

@@ -137,3 +137,34 @@ def test_a_handover_pose_that_would_lay_the_object_on_the_forearm_is_refused():
                                    forearm_W=forearm, seed=34, avoid_usage_region=False)
     assert not result.selection.feasible
     assert "lie on the receiver's forearm" in result.selection.reason, result.selection.reason
+
+
+def test_a_grasp_the_receivers_closing_fingers_would_meet_is_refused():
+    # The can held across its body by the gripper, the receiver's fingers wrapping it as
+    # they take it sweep round onto the gripper's fingertips: with the perceived hand's
+    # pose, the selection predicts that (hand.closing) and refuses those grasps, as unsafe.
+    from handover.grasping.antipodal import GripperGeometry
+    from handover.grasping.matching import matching_transform
+    from handover.planning.handover_grasp import (
+        CLOSING_FINGERS_CLEARANCE_M,
+        _clearance_to_closing_fingers_m,
+        _closing_fingers_O,
+        select_handover_grasp,
+    )
+    from handover.types import Failure
+
+    obj, X_WO, real, imagined = _can_on_the_table_and_a_right_hand()
+    forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
+    kwargs = dict(real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=34, avoid_usage_region=False)
+    unaware = select_handover_grasp(obj, imagined, real.frame, FingerMounting.OUTWARD, X_WO, **kwargs).selection
+    assert unaware.feasible, unaware.reason
+    closing_O = _closing_fingers_O(obj, real.pose, matching_transform(imagined.frame_O, real.frame), 1024, 34)
+    gripper = GripperGeometry.for_mounting(FingerMounting.OUTWARD)
+    assert _clearance_to_closing_fingers_m(unaware.grasp, closing_O, gripper) < CLOSING_FINGERS_CLEARANCE_M
+    aware = select_handover_grasp(obj, imagined, real.frame, FingerMounting.OUTWARD, X_WO, real_hand_pose=real.pose,
+                                  **kwargs).selection
+    if aware.feasible:
+        assert _clearance_to_closing_fingers_m(aware.grasp, closing_O, gripper) >= CLOSING_FINGERS_CLEARANCE_M
+    else:
+        assert aware.failure == Failure.GRASP_NEAR_HAND, aware.reason
+        assert "close onto the gripper" in aware.reason and "(safe)" in aware.reason
