@@ -243,8 +243,10 @@ class GraspSelection(SharedValue):
     timings_s: dict = field(default_factory=dict)
     # The next feasible grasps in the selection's order, each a feasible GraspSelection of
     # its own (no further fallbacks): the planner turns to them when the selected grasp's
-    # motion cannot be planned.
+    # motion cannot be planned. Those for another imagined configuration follow, each with
+    # the object's pose at the handover that configuration's matching gives.
     fallbacks: tuple = ()
+    X_WO_handover: np.ndarray | None = None  # a fallback's own handover pose of the object (None: the selected one's)
 
 
 @dataclass(frozen=True)

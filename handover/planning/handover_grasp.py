@@ -507,6 +507,12 @@ def _closing_fingers_O(object_model, real_hand_pose: HandPose, H: np.ndarray, nu
     return sweep_W @ H_inv[:3, :3].T + H_inv[:3, 3]
 
 
+# After the configuration chosen, this many more with a feasible grasp go with the
+# selection as fallbacks for the planner, looked for among this many more tried.
+OTHER_CONFIGURATIONS = 1
+OTHER_CONFIGURATIONS_TRIED = 3
+
+
 # An imagined configuration that would leave the object farther than this from the
 # receiving point (``hand.receiving_point``: where the receiver takes it) is tried after
 # those that do not; the margin under the benchmark's 10 cm is for the perceived hand's error.
@@ -524,7 +530,8 @@ def object_distance_to_point_m(object_model, imagined: ImaginedHand, real_hand: 
 def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounting, X_WO_table: np.ndarray, *,
                                real_hand_vertices_W: np.ndarray | None = None, forearm_W=None, check_reach: bool = True,
                                receiving_point_W: np.ndarray | None = None, real_hand_pose: HandPose | None = None,
-                               **selection_kwargs) -> tuple[HandoverGraspResult, ImaginedHand]:
+                               other_configurations: int = OTHER_CONFIGURATIONS, **selection_kwargs,
+                               ) -> tuple[HandoverGraspResult, ImaginedHand]:
     """The imagined hands best first: the first for which a grasp is feasible is kept (the
     imagery proposes several configurations; the robot uses the first it can carry out).
     With the real hand's ``receiving_point_W`` (``hand.receiving_point``), those that put
@@ -534,7 +541,11 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     (``object_symmetries``); for an S0 object with none feasible off its usage region,
     all of these again with grasps on it allowed.
     Returns that result and hand, or the first tried's result when none has one; the
-    timings add up every hand tried. ``selection_kwargs`` go to ``select_handover_grasp``."""
+    timings add up every hand tried. The next ``other_configurations`` hands with a
+    feasible grasp (within ``OTHER_CONFIGURATIONS_TRIED`` more tried) follow the selection's
+    own fallbacks in its ``fallbacks``, each with its handover pose (``X_WO_handover``):
+    where no grasp's motion can be planned for the configuration chosen, the planner turns
+    to another. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
     if receiving_point_W is not None:
@@ -561,16 +572,27 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
             yield from ((kwargs, h) for h in hands)
             yield from ((kwargs, turned_imagined_hand(h, X)) for h in hands for X in object_symmetries(object_model))
 
+    chosen, others, tried_after = None, [], 0
     for kwargs, imagined in candidates():
+        if chosen is not None and (len(others) >= other_configurations or tried_after >= OTHER_CONFIGURATIONS_TRIED):
+            break
         result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
                                        real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
                                        check_reach=check_reach, reach=reach, real_hand_pose=real_hand_pose, **kwargs)
         total += result.timings_s.get("total_s", 0.0)
         tried += 1
         first = first or (result, imagined)
-        if result.selection.feasible:
-            break
-    else:
-        result, imagined = first
+        if chosen is not None:
+            tried_after += 1
+            if result.selection.feasible:
+                others.append(result)
+        elif result.selection.feasible:
+            chosen = (result, imagined)
+    result, imagined = chosen or first
+    selection = result.selection
+    if chosen is not None and others:
+        more = tuple(dataclasses.replace(option, fallbacks=(), X_WO_handover=other.placement.X_WO)
+                     for other in others for option in (other.selection, *other.selection.fallbacks))
+        selection = dataclasses.replace(selection, fallbacks=selection.fallbacks + more)
     timings = {"reach_model_s": t_reach, **result.timings_s, "total_s": total, "hands_tried": float(tried)}
-    return dataclasses.replace(result, selection=dataclasses.replace(result.selection, timings_s=timings), timings_s=timings), imagined
+    return dataclasses.replace(result, selection=dataclasses.replace(selection, timings_s=timings), timings_s=timings), imagined

@@ -515,12 +515,15 @@ def plan_over_grasps(selection, X_WG_selected: np.ndarray, object_model, **plan_
     the selection's fallbacks (``GraspSelection.fallbacks``) that can: the plan and which
     (0 the selected grasp, k the k-th fallback). The object's pose at the handover is the
     matching's whichever grasp holds it, so a fallback's TCP pose there is that pose
-    times its own X_OG (``X_WG_selected``: the selected grasp's). Raises the selected
+    times its own X_OG (``X_WG_selected``: the selected grasp's), or, for a fallback of
+    another imagined configuration, its own ``X_WO_handover`` times it. Raises the selected
     grasp's ``PlanningError`` when none can be planned, its reason saying the fallbacks
     failed too. ``plan_kwargs``: the rest of ``plan_handover_motion``'s arguments."""
-    X_WO_handover = np.asarray(X_WG_selected, float) @ np.linalg.inv(selection.grasp.X_OG)
+    X_WO_selected = np.asarray(X_WG_selected, float) @ np.linalg.inv(selection.grasp.X_OG)
     first_error = None
     for k, option in enumerate((selection, *selection.fallbacks)):
+        # A fallback for another imagined configuration carries its own handover pose.
+        X_WO_handover = X_WO_selected if option.X_WO_handover is None else np.asarray(option.X_WO_handover, float)
         try:
             plan = plan_handover_motion(
                 object_model=object_model, X_OG=option.grasp.X_OG, X_WG_handover=X_WO_handover @ option.grasp.X_OG,

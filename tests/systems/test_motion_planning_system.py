@@ -100,3 +100,30 @@ def test_when_no_grasp_can_be_planned_the_first_reason_is_given(hammer_handover,
     result = system.GetOutputPort("motion_plan").Eval(context)
     assert not result.ok and result.segment == "lift"
     assert "joint flip" in result.reason and "2 fallback grasps" in result.reason
+
+
+def test_where_the_chosen_configuration_cannot_be_planned_another_configurations_grasp_is(monkeypatch):
+    # The selection carries, after its own fallbacks, the grasps of the next imagined
+    # configuration with a feasible one, each with that configuration's handover pose of
+    # the object; the planner turns to them when nothing at the chosen pose can be planned.
+    from handover.planning.handover_grasp import select_over_imagined_hands
+    from handover.types import ReceivingGraspType
+
+    obj = load_object("hammer")
+    real = sample_receiving_hand(3, side="right", beta=np.zeros(10))
+    hands = [prior_imagined_hand(obj, "right", grasp_type) for grasp_type in ReceivingGraspType]
+    found, _ = select_over_imagined_hands(obj, hands, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m)
+    selection, chosen_X_WO = found.selection, found.placement.X_WO
+    others = [f for f in selection.fallbacks if f.X_WO_handover is not None]
+    assert selection.feasible and others, selection.reason
+    assert all(not np.allclose(f.X_WO_handover, chosen_X_WO) for f in others)
+
+    def refuses_the_chosen_pose(**kw):
+        if np.allclose(kw["X_WG_handover"] @ np.linalg.inv(kw["X_OG"]), chosen_X_WO, atol=1e-9):
+            raise PlanningError("pre-handover", "no final approach into the hand (for the test)")
+        return kw
+
+    monkeypatch.setattr(handover_motion, "plan_handover_motion", refuses_the_chosen_pose)
+    planned, k = handover_motion.plan_over_grasps(selection, found.placement.X_WG, obj)
+    assert (selection, *selection.fallbacks)[k] is others[0]
+    assert np.allclose(planned["X_WG_handover"], others[0].X_WO_handover @ others[0].grasp.X_OG)
