@@ -481,8 +481,10 @@ def select_handover_grasp(
 
 
 # The gripper keeps this clear of where the receiver's fingers will close. The prediction
-# is rough (the perceived pose's error, the person's own way of closing): at 5 mm the
-# simulated receiver's fingers still met the gripper in every one of ten cans tried.
+# is rough (the perceived pose's error, the person's own way of closing): of twelve
+# handovers in which the simulated receiver's fingers met the gripper (nine of them cans),
+# this margin kept six clear. Without the hand's move to meet the object in the
+# prediction, neither it nor 5 mm kept any.
 CLOSING_FINGERS_CLEARANCE_M = 0.015
 
 
