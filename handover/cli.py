@@ -134,7 +134,8 @@ def _grasp_report(object_id: str, hand: str, args, imaginer=None) -> dict:
         hands = list(imagination.hands)
     t_imagine = time.perf_counter() - t0
     # The imagined hands best first (all 8 generated, as the diagram's imagery stage keeps
-    # them): the first for which a grasp is feasible is kept.
+    # them): the first for which a grasp is feasible is kept, the next ones' grasps as its
+    # fallbacks.
     X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
     result, imagined = select_over_imagined_hands(
         obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=args.seed,

@@ -246,7 +246,9 @@ class GraspSelection(SharedValue):
     # motion cannot be planned. Those for another imagined configuration follow, each with
     # the object's pose at the handover that configuration's matching gives.
     fallbacks: tuple = ()
-    X_WO_handover: np.ndarray | None = None  # a fallback's own handover pose of the object (None: the selected one's)
+    # Set on a fallback of another imagined configuration only: the object's pose at the
+    # handover that configuration's matching gives (None: the selected grasp's).
+    other_configuration_X_WO: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -66,9 +66,13 @@ def check_timing(motion_config, sequencer_config) -> None:
 
 def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = False, intent_backend=None,
                         imaginer=None, recognizer=None, hardware_clients=None, imagination_samples: int = 8,
+                        imagination_oversample: float = 1.0,
                         selection=None, avoid_usage_region: bool = True, motion_config=None, sequencer_config=None):
     """The end-to-end handover Diagram for ``scenario``. ``intent_backend`` defaults to the
-    embedded (offline) one, ``imaginer`` to the shipped diffusion model. ``motion_config``
+    embedded (offline) one, ``imaginer`` to the shipped diffusion model. The imagery stage
+    keeps ``imagination_samples`` hands, best first, of ``imagination_samples *
+    imagination_oversample`` generated (by default all 8: the selection tries them in
+    order; an imaginer that takes no oversample generates as it does). ``motion_config``
     (``HandoverMotionConfig``) and ``sequencer_config`` (``SequencerConfig``) default to
     the shipped ones; they are checked against each other (``check_timing``)."""
     from handover.control.sequencer import SequencerConfig
@@ -88,7 +92,11 @@ def MakeHandoverDiagram(scenario: Scenario, *, meshcat=None, hardware: bool = Fa
     perception = builder.AddNamedSystem("perception", HandPerceptionSystem(scenario.cameras, perception_config(scenario)))
     intent = builder.AddNamedSystem("intent", IntentSystem(intent_backend, recognizer))
     clouds = builder.AddNamedSystem("object_cloud", CatalogueCloudSystem(seed=scenario.seed))
-    imagination = builder.AddNamedSystem("imagination", ImaginationSystem(imaginer, samples=imagination_samples, seed=scenario.seed))
+    from handover.imagery.imagine import takes_oversample
+
+    oversample = imagination_oversample if imaginer is None or takes_oversample(imaginer) else None
+    imagination = builder.AddNamedSystem("imagination", ImaginationSystem(imaginer, samples=imagination_samples,
+                                                                          oversample=oversample, seed=scenario.seed))
     from handover.grasping.selection import SelectionConfig
 
     selector = builder.AddNamedSystem("grasp_selection", GraspSelectionSystem(

@@ -203,8 +203,8 @@ def select_grasp(
         )
     rejected.update(reasons)
     why = ", ".join(f"{r} ({n})" for r, n in reasons.items())
-    # The first check failed names the class: holding, else the hand in the way of every
-    # grasp tried, else reach.
+    # The class: holding where any grasp tried would not hold the object, else safe where
+    # every grasp tried failed for coming too near the hand, else reach.
     failure = Failure.NO_GRASP_HOLDS if unstable else Failure.GRASP_NEAR_HAND if near_hand == checked else Failure.GRASP_OUT_OF_REACH
     kind = {Failure.NO_GRASP_HOLDS: "reach", Failure.GRASP_NEAR_HAND: "safe", Failure.GRASP_OUT_OF_REACH: "reach"}[failure]
     return GraspSelection(

@@ -126,5 +126,10 @@ def closing_sweep_vertices(pose: HandPose, object_points: np.ndarray, *, closure
         if not moving.any() or k == steps:
             break
         flexion = flexion + np.where(moving, step, 0.0)
+    # Every finger stopped before the hand had met the object: the hand goes on across the
+    # gap with them as they are (a person's arm completes the move).
+    half = max(1, steps // 2)
+    for k_rest in range(k + 1, half + 1):
+        kept.append(posed(flexion, meet * k_rest / half)[fingers])
     kept.append(posed(np.minimum(flexion + np.where(moving, 0.0, squeeze_rad), upper), meet)[fingers])
     return np.concatenate(kept)

@@ -14,6 +14,7 @@ contact. Hands are returned best first.
 from __future__ import annotations
 
 import functools
+import inspect
 import time
 from pathlib import Path
 
@@ -72,6 +73,12 @@ def resolve_side(task: str, perceived_side: Hand | str | None) -> tuple[Hand, st
         f"the task {task!r} names no hand (left or right) and no perceived hand was given; "
         "say which hand, e.g. 'Pass the scissors to the left hand of human'"
     )
+
+
+def takes_oversample(imaginer) -> bool:
+    """Whether ``imaginer.imagine`` takes an ``oversample`` (the shipped model does; a
+    user's plug-in need not)."""
+    return "oversample" in inspect.signature(imaginer.imagine).parameters
 
 
 def make_imaginer(source: str = "diffusion", checkpoint: Path | str | None = None):

@@ -359,8 +359,9 @@ def select_handover_grasp(
 ) -> HandoverGraspResult:
     """``reach``: the reach checks' obstacles (``reach_check``), when the caller already
     has them for this hand; else they are made here. ``real_hand_pose``: the perceived
-    hand's fitted pose (world); with it, a grasp the receiver's fingers would close onto
-    as they take the object (``closing_sweep_vertices``) is passed over."""
+    hand's fitted pose (world); with it and ``check_reach`` (the checks at the handover
+    pose), a grasp the receiver's fingers would close onto as they take the object
+    (``closing_sweep_vertices``), or that the gripper would slide off into, is passed over."""
     t0 = time.perf_counter()
     gripper = GripperGeometry.for_mounting(mounting)
     table_key = _pose_key(X_WO_table)
@@ -494,10 +495,12 @@ def _surface_points_O(object_model, num_points: int, seed: int) -> np.ndarray:
 
 
 def _clearance_to_closing_fingers_m(g: GraspCandidate, closing_O: np.ndarray, gripper: GripperGeometry) -> float:
-    """The gripper's clearance from the closing hand at the grasp and as it slides back off
-    the object along its axis after the release (``WITHDRAW_DISTANCE_M``, in steps)."""
-    backed = [dataclasses.replace(g, X_OG=backed_off(g.X_OG, d)) for d in np.linspace(0.0, WITHDRAW_DISTANCE_M, 4)]
-    return float(gripper_hand_clearance(backed, closing_O, gripper).min())
+    """The gripper's clearance from the closing hand at the grasp, and, opened (the
+    sequencer opens the fingers before the arm moves), as it slides back off the object
+    along its axis after the release (``WITHDRAW_DISTANCE_M``, in steps)."""
+    opened = [dataclasses.replace(g, X_OG=backed_off(g.X_OG, d), width_m=gripper.max_width_m)
+              for d in np.linspace(0.0, WITHDRAW_DISTANCE_M, 4)]
+    return float(gripper_hand_clearance([g, *opened], closing_O, gripper).min())
 
 
 def _closing_fingers_O(object_model, real_hand_pose: HandPose, H: np.ndarray, num_points: int, seed: int) -> np.ndarray:
@@ -545,9 +548,9 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
     Returns that result and hand, or the first tried's result when none has one; the
     timings add up every hand tried. The next ``other_configurations`` hands with a
     feasible grasp (within ``OTHER_CONFIGURATIONS_TRIED`` more tried) follow the selection's
-    own fallbacks in its ``fallbacks``, each with its handover pose (``X_WO_handover``):
-    where no grasp's motion can be planned for the configuration chosen, the planner turns
-    to another. ``selection_kwargs`` go to ``select_handover_grasp``."""
+    own fallbacks in its ``fallbacks``, each with its handover pose (``other_configuration_X_WO``),
+    from the same pass: where no grasp's motion can be planned for the configuration
+    chosen, the planner turns to another. ``selection_kwargs`` go to ``select_handover_grasp``."""
     if not hands:
         raise ValueError("select_over_imagined_hands needs at least one imagined hand")
     if receiving_point_W is not None:
@@ -574,10 +577,11 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
             yield from ((kwargs, h) for h in hands)
             yield from ((kwargs, turned_imagined_hand(h, X)) for h in hands for X in object_symmetries(object_model))
 
-    chosen, others, tried_after = None, [], 0
+    chosen, chosen_pass, others, tried_after = None, None, [], 0
     for kwargs, imagined in candidates():
-        if chosen is not None and (len(others) >= other_configurations or tried_after >= OTHER_CONFIGURATIONS_TRIED):
-            break
+        if chosen is not None and (len(others) >= other_configurations or tried_after >= OTHER_CONFIGURATIONS_TRIED
+                                   or kwargs is not chosen_pass):
+            break  # (the fallbacks keep to the chosen pass: on the usage region only where it is)
         result = select_handover_grasp(object_model, imagined, real_hand, mounting, X_WO_table,
                                        real_hand_vertices_W=real_hand_vertices_W, forearm_W=forearm_W,
                                        check_reach=check_reach, reach=reach, real_hand_pose=real_hand_pose, **kwargs)
@@ -589,12 +593,14 @@ def select_over_imagined_hands(object_model, hands, real_hand: HandFrame, mounti
             if result.selection.feasible:
                 others.append(result)
         elif result.selection.feasible:
-            chosen = (result, imagined)
+            chosen, chosen_pass = (result, imagined), kwargs
     result, imagined = chosen or first
     selection = result.selection
     if chosen is not None and others:
-        more = tuple(dataclasses.replace(option, fallbacks=(), X_WO_handover=other.placement.X_WO)
+        more = tuple(dataclasses.replace(option, fallbacks=(), other_configuration_X_WO=other.placement.X_WO)
                      for other in others for option in (other.selection, *other.selection.fallbacks))
         selection = dataclasses.replace(selection, fallbacks=selection.fallbacks + more)
-    timings = {"reach_model_s": t_reach, **result.timings_s, "total_s": total, "hands_tried": float(tried)}
+    # (hands_tried: up to the one chosen; the others were tried for fallbacks.)
+    timings = {"reach_model_s": t_reach, **result.timings_s, "total_s": total, "hands_tried": float(tried - tried_after),
+               "fallback_hands_tried": float(tried_after)}
     return dataclasses.replace(result, selection=dataclasses.replace(selection, timings_s=timings), timings_s=timings), imagined

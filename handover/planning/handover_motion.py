@@ -57,7 +57,10 @@ class HandoverMotionConfig:
     # The carry's inertia dies out at the flange within 0.1 s; then the sequencer reads
     # the load at rest over the pause's last SequencerConfig.touch_baseline_s.
     settle_before_hand_s: float = 0.2
-    withdraw_distance_m: float = WITHDRAW_DISTANCE_M  # the fingers' slide back off the object after the release
+    # The fingers' slide back off the object after the release. The grasp selection checks
+    # that slide against the receiver's closing fingers over WITHDRAW_DISTANCE_M: a longer
+    # one here is checked only by the planner, against the hand as it waits.
+    withdraw_distance_m: float = WITHDRAW_DISTANCE_M
     # Where the hand stops the final approach short of the handover pose, the fingers slide
     # off from there: withdrawals planned from these many seconds short of its end (the
     # sequencer backs off to the nearest one before where the push began).
@@ -516,14 +519,14 @@ def plan_over_grasps(selection, X_WG_selected: np.ndarray, object_model, **plan_
     (0 the selected grasp, k the k-th fallback). The object's pose at the handover is the
     matching's whichever grasp holds it, so a fallback's TCP pose there is that pose
     times its own X_OG (``X_WG_selected``: the selected grasp's), or, for a fallback of
-    another imagined configuration, its own ``X_WO_handover`` times it. Raises the selected
+    another imagined configuration, its own ``other_configuration_X_WO`` times it. Raises the selected
     grasp's ``PlanningError`` when none can be planned, its reason saying the fallbacks
     failed too. ``plan_kwargs``: the rest of ``plan_handover_motion``'s arguments."""
     X_WO_selected = np.asarray(X_WG_selected, float) @ np.linalg.inv(selection.grasp.X_OG)
     first_error = None
     for k, option in enumerate((selection, *selection.fallbacks)):
         # A fallback for another imagined configuration carries its own handover pose.
-        X_WO_handover = X_WO_selected if option.X_WO_handover is None else np.asarray(option.X_WO_handover, float)
+        X_WO_handover = X_WO_selected if option.other_configuration_X_WO is None else np.asarray(option.other_configuration_X_WO, float)
         try:
             plan = plan_handover_motion(
                 object_model=object_model, X_OG=option.grasp.X_OG, X_WG_handover=X_WO_handover @ option.grasp.X_OG,

@@ -10,14 +10,12 @@ failed) and ``imagined_hand`` (ImaginedHand: the best sample, in the object fram
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from handover.hand import nearest_receiving_type
-from handover.imagery.imagine import ImageryInputError
+from handover.imagery.imagine import ImageryInputError, takes_oversample
 from handover.systems.requests import RequestGate
 from handover.types import HandObservation, Imagination, ObjectPointCloud
 
@@ -27,16 +25,15 @@ def _empty_cloud() -> ObjectPointCloud:
 
 
 class ImaginationSystem(LeafSystem):
-    def __init__(self, imaginer=None, *, samples: int = 8, oversample: float | None = 1.0, seed: int = 0,
+    def __init__(self, imaginer=None, *, samples: int = 8, oversample: float | None = None, seed: int = 0,
                  period_s: float = 0.05):
         """``imaginer``: anything with ``imagine(task, cloud, samples, seed, perceived_side,
         grasp_type) -> Imagination`` — the shipped diffusion model (default), the
         ``PriorImaginer`` baseline, or a user's own (e.g. Text2HOI with MANO).
-        ``oversample`` goes to an imaginer whose ``imagine`` takes one (the shipped model
-        generates ``samples * oversample`` and keeps the best; None: its own). By default
-        the stage keeps all 8 it generates, best first: grasp selection tries them in
-        order and stops at the first it can carry out, so the later ones cost nothing
-        unless the better ones fail (the first 4 are the 4 best of 8 it kept before)."""
+        ``oversample``: passed on to an imaginer that takes one (``takes_oversample``; the
+        shipped model generates ``samples * oversample`` and keeps the best); None: the
+        imaginer's own. The handover diagram asks the shipped model for all 8 it
+        generates, best first (``MakeHandoverDiagram``)."""
         super().__init__()
         self._gate = RequestGate(self, self._update, period_s)
         if imaginer is None:
@@ -45,8 +42,10 @@ class ImaginationSystem(LeafSystem):
             imaginer = HandImaginer.load()
         self._imaginer = imaginer
         self._samples = samples
-        takes_oversample = "oversample" in inspect.signature(imaginer.imagine).parameters
-        self._imagine_kwargs = {"oversample": oversample} if oversample is not None and takes_oversample else {}
+        if oversample is not None and not takes_oversample(imaginer):
+            raise ValueError(f"oversample={oversample} given, but {type(imaginer).__name__}.imagine takes no oversample; "
+                             "pass None to let it generate as it does")
+        self._imagine_kwargs = {} if oversample is None else {"oversample": oversample}
         self._seed = seed
         self._task = self.DeclareAbstractInputPort("task", AbstractValue.Make(""))
         self._cloud = self.DeclareAbstractInputPort("object_cloud", AbstractValue.Make(_empty_cloud()))

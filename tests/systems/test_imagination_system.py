@@ -1,6 +1,7 @@
 """The imagery LeafSystem: fixed inputs, a forced event, the imagined hand out."""
 
 import numpy as np
+import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from handover.hand import sample_receiving_hand
@@ -51,3 +52,10 @@ def test_system_wires_into_a_diagram_by_port_name():
     builder.ExportOutput(system.GetOutputPort("imagined_hand"), "imagined_hand")
     diagram = builder.Build()
     assert diagram.HasOutputPort("imagined_hand")
+
+
+def test_an_oversample_the_imaginer_cannot_take_is_refused():
+    # The receiving-pose prior generates no extra samples to choose from: asked to, the
+    # stage says so rather than dropping the request.
+    with pytest.raises(ValueError, match="takes no oversample"):
+        ImaginationSystem(PriorImaginer(), oversample=1.0)

@@ -114,9 +114,9 @@ def test_where_the_chosen_configuration_cannot_be_planned_another_configurations
     hands = [prior_imagined_hand(obj, "right", grasp_type) for grasp_type in ReceivingGraspType]
     found, _ = select_over_imagined_hands(obj, hands, real.frame, "inward", X_WO_TABLE, real_hand_vertices_W=real.vertices_W_m)
     selection, chosen_X_WO = found.selection, found.placement.X_WO
-    others = [f for f in selection.fallbacks if f.X_WO_handover is not None]
+    others = [f for f in selection.fallbacks if f.other_configuration_X_WO is not None]
     assert selection.feasible and others, selection.reason
-    assert all(not np.allclose(f.X_WO_handover, chosen_X_WO) for f in others)
+    assert all(not np.allclose(f.other_configuration_X_WO, chosen_X_WO) for f in others)
 
     def refuses_the_chosen_pose(**kw):
         if np.allclose(kw["X_WG_handover"] @ np.linalg.inv(kw["X_OG"]), chosen_X_WO, atol=1e-9):
@@ -126,4 +126,4 @@ def test_where_the_chosen_configuration_cannot_be_planned_another_configurations
     monkeypatch.setattr(handover_motion, "plan_handover_motion", refuses_the_chosen_pose)
     planned, k = handover_motion.plan_over_grasps(selection, found.placement.X_WG, obj)
     assert (selection, *selection.fallbacks)[k] is others[0]
-    assert np.allclose(planned["X_WG_handover"], others[0].X_WO_handover @ others[0].grasp.X_OG)
+    assert np.allclose(planned["X_WG_handover"], others[0].other_configuration_X_WO @ others[0].grasp.X_OG)
