@@ -8,6 +8,7 @@ IK at the handover pose and at the pick from the table, best grasp first.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from functools import lru_cache
 from dataclasses import dataclass, field
@@ -393,12 +394,14 @@ def select_handover_grasp(
         on_forearm = forearm_W is not None and capsule_clearance(
             object_model.mesh_vertices_O() @ H[:3, :3].T + H[:3, 3], (*forearm_W, FOREARM_RADIUS_M)) < FOREARM_OBJECT_CLEARANCE_M
 
-        closing_O = None
-        if real_hand_pose is not None and selection.strategy != "quality":  # "quality": the ablation ignores the hand
-            closing_O = _closing_fingers_O(object_model, real_hand_pose, H, num_points, seed)
+        # The closing fingers, predicted when a grasp is first judged (none is, where the
+        # object would lie on the forearm or no grasp clears the imagined hand). "quality":
+        # the ablation that ignores the hand.
+        check_closing = real_hand_pose is not None and selection.strategy != "quality"
+        closing_fingers_O = functools.cache(lambda: _closing_fingers_O(object_model, real_hand_pose, H, num_points, seed))
 
         def feasible(g: GraspCandidate):
-            if closing_O is not None and _clearance_to_closing_fingers_m(g, closing_O, gripper) < CLOSING_FINGERS_CLEARANCE_M:
+            if check_closing and _clearance_to_closing_fingers_m(g, closing_fingers_O(), gripper) < CLOSING_FINGERS_CLEARANCE_M:
                 return (False, "the receiver's fingers would close onto the gripper as they take the object (safe)",
                         {"failure": Failure.GRASP_NEAR_HAND})
             margin = gravity_torque_margin(g, H, com, object_model.mass_kg, force)
