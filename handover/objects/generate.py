@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 import warnings
@@ -145,6 +146,25 @@ def obj_text(built: BuiltObject) -> str:
 
 
 HYDROELASTIC_RESOLUTION_M = 0.004
+# Drake tessellates a rigid hydroelastic cylinder, capsule or sphere with
+# ceil(2 pi r / hint) vertices round (drake geometry/proximity/make_*_mesh). At 4 mm a
+# 6 mm screwdriver shaft became a pentagon and a 3 mm spectacle rim a triangle: squeezed
+# on an edge, they rolled and sank 1-2 mm into the pads, and the grasp twisted out in the
+# handover simulation. Round parts get at least as many segments as the planning mesh
+# (primitives._sections), so the simulated object is the one the grasps were planned on.
+MIN_HYDROELASTIC_SEGMENTS = 12
+
+
+def hydroelastic_resolution_m(prim) -> float:
+    """The rigid hydroelastic mesh's resolution hint for one primitive: 4 mm, finer for a
+    round part too thin to get ``MIN_HYDROELASTIC_SEGMENTS`` round at that."""
+    radius = getattr(prim, "radius", None)
+    if radius is None and hasattr(prim, "radii"):
+        radius = min(prim.radii)
+    if radius is None:
+        return HYDROELASTIC_RESOLUTION_M
+    # A hair over the exact chord, so ceil() gives the count and not one more.
+    return min(HYDROELASTIC_RESOLUTION_M, round(2.0 * math.pi * radius / MIN_HYDROELASTIC_SEGMENTS * 1.001, 6))
 
 
 def sdf_text(built: BuiltObject) -> str:
@@ -180,7 +200,7 @@ def sdf_text(built: BuiltObject) -> str:
                 # Rigid hydroelastic: against the gripper's compliant pads a grasp is a
                 # contact patch that resists twisting, not a single point.
                 "          <drake:rigid_hydroelastic/>",
-                f"          <drake:mesh_resolution_hint>{_fmt(HYDROELASTIC_RESOLUTION_M)}</drake:mesh_resolution_hint>",
+                f"          <drake:mesh_resolution_hint>{_fmt(hydroelastic_resolution_m(prim))}</drake:mesh_resolution_hint>",
                 f"          <drake:mu_dynamic>{_fmt(mat.mu_dynamic)}</drake:mu_dynamic>",
                 f"          <drake:mu_static>{_fmt(mat.mu_static)}</drake:mu_static>",
                 f"          <drake:hunt_crossley_dissipation>{_fmt(mat.hunt_crossley_dissipation_s_per_m)}"

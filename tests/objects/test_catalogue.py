@@ -86,6 +86,29 @@ def test_generated_files_are_up_to_date(tmp_path):
     assert total < 5e6
 
 
+def test_round_parts_are_round_in_the_contact_simulation():
+    """Drake meshes a rigid hydroelastic cylinder, capsule or sphere with
+    ceil(2 pi r / hint) vertices round: every round part of every object gets at least
+    12, as its planning mesh does (a 4 mm hint made a 6 mm screwdriver shaft a pentagon
+    that rolled between the pads)."""
+    import math
+    import xml.etree.ElementTree as ET
+
+    checked = 0
+    for oid in OBJECT_IDS:
+        root = ET.parse(REPO_MODELS / oid / f"{oid}.sdf").getroot()
+        for collision in root.iter("collision"):
+            radius = collision.find("geometry/*/radius")
+            if radius is None:
+                continue
+            hints = [float(e.text) for e in collision.iter() if e.tag.endswith("mesh_resolution_hint")]
+            assert len(hints) == 1, f"{oid}: {collision.get('name')} has no mesh resolution hint"
+            segments = math.ceil(2 * math.pi * float(radius.text) / hints[0])
+            assert segments >= 12, f"{oid}: {collision.get('name')} is a {segments}-gon in the contact simulation"
+            checked += 1
+    assert checked > 100
+
+
 def test_models_dir_env_var(tmp_path, monkeypatch):
     generate(tmp_path / "objects", ids=["can"])
     monkeypatch.setenv("HANDOVER_MODELS_DIR", str(tmp_path))
