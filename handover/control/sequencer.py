@@ -59,6 +59,11 @@ class SequencerConfig:
     # the flange carries as a grip does, and letting go then drops it.
     push_tolerance_n: float = 4.0
     pull_max_press_n: float = 1.0  # the reading's noise at rest: more than this down is a push
+    # Nor is a load taken while the hand shoves the object towards the robot by more than
+    # ``push_tolerance_n``: a person taking an object draws it to themselves. A palm
+    # meeting a screwdriver from below and the front bore 5 N of its 1 N weight while it
+    # pushed 10 N towards the robot, 0.5 s after the touch, and the gripper let go into
+    # fingers still closing.
     # The load taken off the flange with the object drawn this hard towards the person is a
     # take, whatever the push along the approach (a person lifting it from a gripper that
     # came down onto their hand).
@@ -481,7 +486,8 @@ class HandoverSequence:
                     m.t_hand_touched = t
                 since_touch = t - m.t_hand_touched if m.t_hand_touched is not None else -np.inf
                 lifted_on = since_touch >= self.cfg.lift_taken_after_s and not pushed_besides_lift
-                taken = since_touch >= self.cfg.grip_forming_s and (
+                shoved_back = towards_person < -self.cfg.push_tolerance_n
+                taken = since_touch >= self.cfg.grip_forming_s and not shoved_back and (
                     (change[2] >= threshold and (not pushed or drawn or lifted_on)) or pulled)
                 if taken:
                     m.t_grip_start = t if m.t_grip_start is None else m.t_grip_start

@@ -182,6 +182,18 @@ def test_a_hand_pushing_the_object_back_along_the_approach_has_not_taken_it():
     assert seq.status.stage == Stage.DONE and seq.status.released
 
 
+def test_a_hand_shoving_the_object_towards_the_robot_has_not_taken_it():
+    # The hand bears the weight but shoves the object 10 N sideways to the gripper's axis,
+    # 6 N of it back towards the robot: a palm meeting it from below and in front, not a
+    # grip (a person taking an object draws it to themselves). The arm takes it back.
+    seq, _ = _run(_ReceiverAtWork([0.0, -10.0, 5.9]))
+    assert seq.status.failed_stage == Stage.WAITING_FOR_GRIP and not seq.status.released
+    assert seq.status.failure == Failure.NOT_TAKEN
+    # Nudged 2 N that way while it takes the weight, it is a take.
+    seq, _ = _run(_ReceiverAtWork([0.0, -3.0, 5.9]))
+    assert seq.status.stage == Stage.DONE and seq.status.released
+
+
 class _PressedThenLet(_ReceiverAtWork):
     """The hand bears the load from ``since_s`` after the arrival, for ``for_s``, then the
     arm carries it again (a fingertip that pushed the object up and slid off it)."""
