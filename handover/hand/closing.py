@@ -13,6 +13,7 @@ met by the proximal phalanx is wrapped by the middle and distal ones).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -60,6 +61,25 @@ def _posed_vertex_ids(side: Hand) -> tuple[np.ndarray, np.ndarray, dict[int, np.
     return np.concatenate(parts), np.arange(bounds[0], bounds[1]), segments
 
 
+def _opened_flexion(angles: np.ndarray, open_share: float) -> np.ndarray:
+    """The flexion joints ``open_share`` of the way back to straight (their lower limit, or
+    0 where it allows hyperextension), from anatomical ``angles`` (16, 3)."""
+    straight = np.clip(0.0, LIMITS_RAD[1:, 0, 0], LIMITS_RAD[1:, 0, 1])
+    return angles[1:, 0] + open_share * (straight - angles[1:, 0])
+
+
+def opened_hand_pose(pose: HandPose, open_share: float = OPEN_SHARE) -> HandPose:
+    """The hand as it makes way for an object coming into it: its flexion opened
+    ``open_share`` of the way back to straight, everything else as seen."""
+    if not 0.0 <= open_share <= 1.0:
+        raise ValueError(f"opened_hand_pose needs 0 <= open_share <= 1, got {open_share}")
+    side = Hand(pose.side)
+    angles = theta_to_anatomical_angles(pose.theta_rad, side)
+    angles[1:, 0] = _opened_flexion(angles, open_share)
+    theta = anatomical_angles_to_theta(angles, side, root_axis_angle=pose.theta_rad[0])
+    return dataclasses.replace(pose, theta_rad=theta)
+
+
 def closing_sweep_vertices(pose: HandPose, object_points: np.ndarray, *, closure_share: float = CLOSURE_SHARE,
                            open_share: float = OPEN_SHARE, steps: int = CLOSING_STEPS,
                            contact_m: float = CONTACT_DISTANCE_M, squeeze_rad: float = SQUEEZE_RAD,
@@ -83,7 +103,6 @@ def closing_sweep_vertices(pose: HandPose, object_points: np.ndarray, *, closure
     tree = cKDTree(points)
     angles = theta_to_anatomical_angles(pose.theta_rad, side)
     upper = LIMITS_RAD[1:, 0, 1]
-    straight = np.clip(0.0, LIMITS_RAD[1:, 0, 0], upper)
 
     def posed(flexion_rad, offset_W):
         a = angles.copy()
@@ -108,7 +127,7 @@ def closing_sweep_vertices(pose: HandPose, object_points: np.ndarray, *, closure
     if distance[mover] <= MEET_REACH_M:
         meet = gap + meet_press_m * gap / max(float(np.linalg.norm(gap)), 1e-9)
 
-    flexion = angles[1:, 0] + open_share * (straight - angles[1:, 0])  # opened: where the closing starts
+    flexion = _opened_flexion(angles, open_share)  # opened: where the closing starts
     step = (angles[1:, 0] + closure_share * (upper - angles[1:, 0]) - flexion) / steps
     moving = np.ones(15, dtype=bool)
     fingers = np.concatenate(list(segments.values()))

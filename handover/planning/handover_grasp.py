@@ -33,7 +33,7 @@ from handover.planning.pick import (
     gravity_torque_margin,
     gravity_torque_margins,
 )
-from handover.pointsets import farthest_point_indices
+from handover.pointsets import farthest_point_cover
 
 # After the release the fingers back off this far along the gripper's axis before the
 # arm turns for home: past the pads' 45 mm length from a grasp at their middle, 3.75 cm
@@ -178,15 +178,25 @@ def _hull_vertices_O(object_model) -> np.ndarray:
     return np.asarray(object_model.mesh.convex_hull.vertices, float)
 
 
-def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+HAND_SPHERE_COVER_M = 0.002  # every hand vertex this near a sphere's surface (200 on a hand covered it to 1-1.5 mm)
+
+
+def observed_hand_obstacles(observation, making_way: bool = False) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
     """From a perceived hand (HandObservation): its surface (the fitted pose's vertices)
     and its forearm, a capsule back from the wrist along the forearm's seen axis (where it
-    was not seen, opposite the hand's direction)."""
+    was not seen, opposite the hand's direction). ``making_way``: the surface also as the
+    hand opens to let the object in (``hand.closing.opened_hand_pose``), for the motion
+    into it: the fingers straighten towards the approaching gripper, and the gripper's body
+    struck an opened fingertip that the hand as seen kept clear of."""
     vertices = None
     if observation.pose is not None:
         from handover.hand import get_hand_model
+        from handover.hand.closing import opened_hand_pose
 
-        vertices, _ = get_hand_model(observation.pose.side).pose_hand(observation.pose)
+        model = get_hand_model(observation.pose.side)
+        vertices, _ = model.pose_hand(observation.pose)
+        if making_way:
+            vertices = np.vstack([vertices, model.pose_hand(opened_hand_pose(observation.pose))[0]])
     forearm = None
     if observation.keypoints_W_m is not None and observation.frame is not None:
         wrist = observation.keypoints_W_m[0]
@@ -195,13 +205,16 @@ def observed_hand_obstacles(observation) -> tuple[np.ndarray | None, tuple[np.nd
     return vertices, forearm
 
 
-def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, count: int = 200) -> np.ndarray:
+def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, cover_m: float = HAND_SPHERE_COVER_M,
+                          max_count: int = 600) -> np.ndarray:
     """Spheres over the receiving hand's surface, for collision checks: centred on
-    vertices picked by farthest-point sampling, so every vertex lies within about 2 mm of
-    one's surface (120 vertices picked evenly by index left some 19 mm outside all of them,
-    and the gripper brushed the receiver's fingertips)."""
+    vertices picked by farthest-point sampling until every vertex lies within ``cover_m``
+    of one's surface (120 vertices picked evenly by index left some 19 mm outside all of
+    them, and the gripper brushed the receiver's fingertips). A hand as seen takes about
+    200; as seen and opened (``observed_hand_obstacles(making_way=True)``), about 250.
+    Each sphere costs the planner's robot model, built for every plan."""
     vertices_W = np.asarray(vertices_W, float)
-    idx = farthest_point_indices(vertices_W, count)
+    idx = farthest_point_cover(vertices_W, radius_m + cover_m, max_count)
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 

@@ -54,7 +54,7 @@ class MotionPlanningSystem(LeafSystem):
         if not selection.feasible or not real.found:
             result = MotionPlanResult(False, segment="inputs", reason="no feasible grasp or no receiving hand to plan for")
         else:
-            hand_vertices, forearm = observed_hand_obstacles(real)
+            hand_vertices, forearm = observed_hand_obstacles(real, making_way=True)
             try:
                 plan, fallback = plan_over_grasps(
                     selection, self._X_WG.Eval(context).GetAsMatrix4(), load_object(self._object_id.Eval(context)),

@@ -61,3 +61,35 @@ def test_closing_sweep_refuses_bad_input():
         closing_sweep_vertices(real.pose, np.zeros((0, 3)))
     with pytest.raises(ValueError, match="closure_share"):
         closing_sweep_vertices(real.pose, points, closure_share=0.0)
+
+
+def test_a_hand_making_way_straightens_its_fingers_and_the_planner_keeps_clear_of_them():
+    from handover.hand.closing import opened_hand_pose
+    from handover.hand.limits import theta_to_anatomical_angles
+    from handover.planning.handover_grasp import hand_obstacle_spheres, observed_hand_obstacles
+    from handover.types import HandObservation
+
+    real, _ = _can_in_a_right_hand(3)
+    opened = opened_hand_pose(real.pose)
+    seen_angles = theta_to_anatomical_angles(real.pose.theta_rad, "right")
+    open_angles = theta_to_anatomical_angles(opened.theta_rad, "right")
+    # Flexion halfway back towards straight; abduction and the wrist as seen.
+    assert np.all(np.abs(open_angles[1:, 0]) <= np.abs(seen_angles[1:, 0]) + 1e-6)
+    assert np.abs(open_angles[1:, 0]).sum() < 0.75 * np.abs(seen_angles[1:, 0]).sum()
+    np.testing.assert_allclose(open_angles[:, 1:], seen_angles[:, 1:], atol=1e-6)
+    np.testing.assert_allclose(opened.theta_rad[0], real.pose.theta_rad[0])
+    # The planner's obstacles hold both postures, the opened fingertips covered.
+    model = get_hand_model("right")
+    seen_vertices, _ = model.pose_hand(real.pose)
+    open_vertices, _ = model.pose_hand(opened)
+    observation = HandObservation(found=True, pose=real.pose)
+    as_seen, _ = observed_hand_obstacles(observation)
+    making_way, _ = observed_hand_obstacles(observation, making_way=True)
+    assert len(as_seen) == len(seen_vertices) and len(making_way) == 2 * len(seen_vertices)
+    spheres = hand_obstacle_spheres(making_way)
+    outside = (np.linalg.norm(making_way[:, None] - spheres[None, :, :3], axis=2) - spheres[None, :, 3]).min(axis=1)
+    assert outside.max() <= 0.002 + 1e-9
+    assert len(spheres) < 1.5 * len(hand_obstacle_spheres(as_seen))  # the cost the planner's model pays
+    assert np.linalg.norm(open_vertices - seen_vertices, axis=1).max() > 0.01  # the fingers did move
+    with pytest.raises(ValueError, match="open_share"):
+        opened_hand_pose(real.pose, open_share=1.5)
