@@ -16,7 +16,7 @@ def farthest_point_indices(points: np.ndarray, count: int, first: int = 0) -> np
                          f"got count {count} of {n} points, first {first}")
     if count >= n:
         return np.arange(n)
-    return _farthest_points(points, count, first, 0.0)
+    return _farthest_points(points, count, first, None)
 
 
 def farthest_point_cover(points: np.ndarray, within_m: float, max_count: int, first: int = 0) -> np.ndarray:
@@ -25,16 +25,19 @@ def farthest_point_cover(points: np.ndarray, within_m: float, max_count: int, fi
     ``max_count`` of them."""
     points = np.asarray(points, float)
     n = len(points)
-    if within_m < 0 or max_count < 1 or n == 0 or not 0 <= first < n:
-        raise ValueError(f"farthest_point_cover: need within_m >= 0, max_count >= 1, a non-empty set and 0 <= first < {n}; "
-                         f"got within_m {within_m}, max_count {max_count} of {n} points, first {first}")
+    if not (np.isfinite(within_m) and within_m >= 0) or max_count < 1 or n == 0 or not 0 <= first < n \
+            or not np.all(np.isfinite(points)):
+        raise ValueError(f"farthest_point_cover: need finite points, within_m >= 0, max_count >= 1, a non-empty set and "
+                         f"0 <= first < {n}; got within_m {within_m}, max_count {max_count} of {n} points, first {first}")
     return _farthest_points(points, min(max_count, n), first, within_m)
 
 
-def _farthest_points(points: np.ndarray, count: int, first: int, within_m: float) -> np.ndarray:
+def _farthest_points(points: np.ndarray, count: int, first: int, within_m: float | None) -> np.ndarray:
+    """Farthest-point sampling from ``first``: ``count`` points, or fewer once every point
+    lies within ``within_m`` of one picked (None: exactly ``count``)."""
     picked = [first]
     d = np.linalg.norm(points - points[first], axis=1)
-    while len(picked) < count and d.max() > within_m:
+    while len(picked) < count and (within_m is None or d.max() > within_m):
         picked.append(int(np.argmax(d)))
         d = np.minimum(d, np.linalg.norm(points - points[picked[-1]], axis=1))
     return np.asarray(picked, int)

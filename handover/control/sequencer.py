@@ -59,11 +59,11 @@ class SequencerConfig:
     # the flange carries as a grip does, and letting go then drops it.
     push_tolerance_n: float = 4.0
     pull_max_press_n: float = 1.0  # the reading's noise at rest: more than this down is a push
-    # Nor is a load taken while the hand shoves the object towards the robot by more than
-    # ``push_tolerance_n``: a person taking an object draws it to themselves. A palm
-    # meeting a screwdriver from below and the front bore 5 N of its 1 N weight while it
-    # pushed 10 N towards the robot, 0.5 s after the touch, and the gripper let go into
-    # fingers still closing.
+    # (A load taken while the hand shoves the object towards the robot by more than
+    # ``push_tolerance_n``, across the approach or along it, is not a grip either: a person
+    # taking an object draws it to themselves. A palm meeting a screwdriver from below and
+    # the front bore 5 N of its 1 N weight while it pushed 10 N towards the robot, 0.5 s
+    # after the touch, and the gripper let go into fingers still closing.)
     # The load taken off the flange with the object drawn this hard towards the person is a
     # take, whatever the push along the approach (a person lifting it from a gripper that
     # came down onto their hand).

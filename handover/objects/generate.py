@@ -146,25 +146,26 @@ def obj_text(built: BuiltObject) -> str:
 
 
 HYDROELASTIC_RESOLUTION_M = 0.004
-# Drake tessellates a rigid hydroelastic cylinder, capsule or sphere with
-# ceil(2 pi r / hint) vertices round (drake geometry/proximity/make_*_mesh). At 4 mm a
-# 6 mm screwdriver shaft became a pentagon and a 3 mm spectacle rim a triangle: squeezed
-# on an edge, they rolled and sank 1-2 mm into the pads, and the grasp twisted out in the
-# handover simulation. Round parts get at least as many segments as the planning mesh
-# (primitives._sections), so the simulated object is the one the grasps were planned on.
+# Drake tessellates a rigid hydroelastic cylinder with ceil(2 pi r / hint) vertices round
+# and a capsule with floor(2 pi r / hint) (drake geometry/proximity/make_cylinder_mesh.h,
+# make_capsule_mesh.cc); it refines a sphere or an ellipsoid by the hint against its
+# largest radius. At 4 mm a 6 mm screwdriver shaft became a pentagon and a 3 mm spectacle
+# rim a triangle: squeezed on an edge, they rolled and sank 1-2 mm into the pads, and the
+# grasp twisted out in the handover simulation. Cylinders, capsules and spheres get at
+# least 12 segments round, the least the planning mesh has (primitives._sections).
 MIN_HYDROELASTIC_SEGMENTS = 12
 
 
 def hydroelastic_resolution_m(prim) -> float:
     """The rigid hydroelastic mesh's resolution hint for one primitive: 4 mm, finer for a
-    round part too thin to get ``MIN_HYDROELASTIC_SEGMENTS`` round at that."""
+    cylinder, capsule or sphere too thin to get ``MIN_HYDROELASTIC_SEGMENTS`` round at
+    that. (Boxes are meshed exactly; an ellipsoid is refined by its largest radius, which
+    4 mm serves: the catalogue's thinnest, a spectacle lens, is 50 mm across.)"""
     radius = getattr(prim, "radius", None)
-    if radius is None and hasattr(prim, "radii"):
-        radius = min(prim.radii)
     if radius is None:
         return HYDROELASTIC_RESOLUTION_M
-    # A hair over the exact chord, so ceil() gives the count and not one more.
-    return min(HYDROELASTIC_RESOLUTION_M, round(2.0 * math.pi * radius / MIN_HYDROELASTIC_SEGMENTS * 1.001, 6))
+    # Half a segment over the count: Drake rounds a cylinder's up and a capsule's down.
+    return min(HYDROELASTIC_RESOLUTION_M, round(2.0 * math.pi * radius / (MIN_HYDROELASTIC_SEGMENTS + 0.5), 6))
 
 
 def sdf_text(built: BuiltObject) -> str:

@@ -205,16 +205,15 @@ def observed_hand_obstacles(observation, making_way: bool = False) -> tuple[np.n
     return vertices, forearm
 
 
-def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, cover_m: float = HAND_SPHERE_COVER_M,
-                          max_count: int = 600) -> np.ndarray:
+def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, cover_m: float = HAND_SPHERE_COVER_M) -> np.ndarray:
     """Spheres over the receiving hand's surface, for collision checks: centred on
     vertices picked by farthest-point sampling until every vertex lies within ``cover_m``
     of one's surface (120 vertices picked evenly by index left some 19 mm outside all of
     them, and the gripper brushed the receiver's fingertips). A hand as seen takes about
-    200; as seen and opened (``observed_hand_obstacles(making_way=True)``), about 250.
+    185; as seen and opened (``observed_hand_obstacles(making_way=True)``), about 240.
     Each sphere costs the planner's robot model, built for every plan."""
     vertices_W = np.asarray(vertices_W, float)
-    idx = farthest_point_cover(vertices_W, radius_m + cover_m, max_count)
+    idx = farthest_point_cover(vertices_W, radius_m + cover_m, max_count=len(vertices_W))
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 

@@ -87,26 +87,27 @@ def test_generated_files_are_up_to_date(tmp_path):
 
 
 def test_round_parts_are_round_in_the_contact_simulation():
-    """Drake meshes a rigid hydroelastic cylinder, capsule or sphere with
-    ceil(2 pi r / hint) vertices round: every round part of every object gets at least
-    12, as its planning mesh does (a 4 mm hint made a 6 mm screwdriver shaft a pentagon
-    that rolled between the pads)."""
+    """Drake meshes a rigid hydroelastic cylinder with ceil(2 pi r / hint) vertices round
+    and a capsule with floor(2 pi r / hint): every cylinder and capsule of every object
+    gets at least 12, the least its planning mesh has (a 4 mm hint made a 6 mm
+    screwdriver shaft a pentagon that rolled between the pads)."""
     import math
     import xml.etree.ElementTree as ET
 
-    checked = 0
+    rounding = {"cylinder": math.ceil, "capsule": math.floor, "sphere": math.floor}
+    checked = set()
     for oid in OBJECT_IDS:
         root = ET.parse(REPO_MODELS / oid / f"{oid}.sdf").getroot()
         for collision in root.iter("collision"):
-            radius = collision.find("geometry/*/radius")
-            if radius is None:
+            shape = next(iter(collision.find("geometry")))
+            if shape.tag not in rounding:
                 continue
             hints = [float(e.text) for e in collision.iter() if e.tag.endswith("mesh_resolution_hint")]
             assert len(hints) == 1, f"{oid}: {collision.get('name')} has no mesh resolution hint"
-            segments = math.ceil(2 * math.pi * float(radius.text) / hints[0])
+            segments = rounding[shape.tag](2 * math.pi * float(shape.find("radius").text) / hints[0])
             assert segments >= 12, f"{oid}: {collision.get('name')} is a {segments}-gon in the contact simulation"
-            checked += 1
-    assert checked > 100
+            checked.add(shape.tag)
+    assert {"cylinder", "capsule"} <= checked
 
 
 def test_models_dir_env_var(tmp_path, monkeypatch):
