@@ -19,12 +19,13 @@ def farthest_point_indices(points: np.ndarray, count: int, first: int = 0) -> np
     return _farthest_points(points, count, first, None)
 
 
-def farthest_point_cover(points: np.ndarray, within_m: float, max_count: int, first: int = 0) -> np.ndarray:
+def farthest_point_cover(points: np.ndarray, within_m: float, max_count: int | None = None, first: int = 0) -> np.ndarray:
     """Indices of the fewest of ``points`` (N, 3) that farthest-point sampling from
     ``first`` picks before every point lies within ``within_m`` of one picked, at most
-    ``max_count`` of them."""
+    ``max_count`` of them (None: as many as that takes)."""
     points = np.asarray(points, float)
     n = len(points)
+    max_count = n if max_count is None else max_count
     if not (np.isfinite(within_m) and within_m >= 0) or max_count < 1 or n == 0 or not 0 <= first < n \
             or not np.all(np.isfinite(points)):
         raise ValueError(f"farthest_point_cover: need finite points, within_m >= 0, max_count >= 1, a non-empty set and "

@@ -8,9 +8,8 @@ IK at the handover pose and at the pick from the table, best grasp first.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import time
-from functools import lru_cache
+from functools import cache, lru_cache
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -213,7 +212,7 @@ def hand_obstacle_spheres(vertices_W: np.ndarray, radius_m: float = 0.008, cover
     185; as seen and opened (``observed_hand_obstacles(making_way=True)``), about 240.
     Each sphere costs the planner's robot model, built for every plan."""
     vertices_W = np.asarray(vertices_W, float)
-    idx = farthest_point_cover(vertices_W, radius_m + cover_m, max_count=len(vertices_W))
+    idx = farthest_point_cover(vertices_W, radius_m + cover_m)
     return np.column_stack([vertices_W[idx], np.full(len(idx), radius_m)])
 
 
@@ -410,7 +409,7 @@ def select_handover_grasp(
         # object would lie on the forearm or no grasp clears the imagined hand). "quality":
         # the ablation that ignores the hand.
         check_closing = real_hand_pose is not None and selection.strategy != "quality"
-        closing_fingers_O = functools.cache(lambda: _closing_fingers_O(object_model, real_hand_pose, H, num_points, seed))
+        closing_fingers_O = cache(lambda: _closing_fingers_O(object_model, real_hand_pose, H, num_points, seed))
 
         def feasible(g: GraspCandidate):
             if check_closing and _clearance_to_closing_fingers_m(g, closing_fingers_O(), gripper) < CLOSING_FINGERS_CLEARANCE_M:
