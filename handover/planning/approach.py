@@ -48,13 +48,58 @@ def hemisphere_directions(axis: np.ndarray, count: int) -> np.ndarray:
 
 
 def sweep_clearance(hand_tree: cKDTree, object_points_W: np.ndarray, direction_W: np.ndarray, offsets_m: np.ndarray,
-                    up_to_m: float = np.inf) -> np.ndarray:
+                    up_to_m: float = np.inf, start_distance_m: np.ndarray | None = None) -> np.ndarray:
     """The object's distance to the hand points (m) with the object moved out by each
-    offset along ``direction_W``; distances beyond ``up_to_m`` come back as inf (the
-    search stops there, which is what makes it cheap)."""
-    moved = object_points_W[None, :, :] + offsets_m[:, None, None] * np.asarray(direction_W, float)[None, None, :]
-    dist, _ = hand_tree.query(moved.reshape(-1, 3), distance_upper_bound=up_to_m)
-    return dist.reshape(len(offsets_m), -1).min(axis=1)
+    offset (>= 0) along ``direction_W``; distances beyond ``up_to_m`` come back as inf (the
+    search stops there, which is what makes it cheap). ``start_distance_m`` (M,), when
+    known: each object point's distance to the hand at offset 0 (inf where farther than
+    its own search went). A point moved by s is at least that less s from the hand, so
+    the points that cannot come within ``up_to_m`` are not searched (the same answer,
+    sooner)."""
+    offsets_m = np.asarray(offsets_m, float)
+    u = np.asarray(direction_W, float)
+    if start_distance_m is None:
+        moved = object_points_W[None, :, :] + offsets_m[:, None, None] * u[None, None, :]
+        dist, _ = hand_tree.query(moved.reshape(-1, 3), distance_upper_bound=up_to_m)
+        return dist.reshape(len(offsets_m), -1).min(axis=1)
+    out = np.full(len(offsets_m), np.inf)
+    for k, s in enumerate(offsets_m):
+        points = object_points_W[start_distance_m - s <= up_to_m]
+        if len(points):
+            out[k] = hand_tree.query(points + s * u, distance_upper_bound=up_to_m)[0].min()
+    return out
+
+
+class _LazySweep:
+    """``sweep_clearance`` along one line, computed at an offset only when asked for."""
+
+    def __init__(self, tree, points_W, direction_W, offsets_m, up_to_m, start_distance_m):
+        self._args = (tree, points_W, direction_W)
+        self._offsets, self._up_to, self._start = offsets_m, up_to_m, start_distance_m
+        self._known: dict[int, float] = {}
+
+    def at(self, k: int) -> float:
+        if k not in self._known:
+            tree, points, u = self._args
+            self._known[k] = float(sweep_clearance(tree, points, u, self._offsets[k:k + 1], self._up_to, self._start)[0])
+        return self._known[k]
+
+    def last_below(self, top: int, threshold_m: float) -> float:
+        """The largest offset, of those up to index ``top``, where the clearance is under
+        ``threshold_m`` (0 when none is). The clearance changes by at most the change in
+        offset (the object moves rigidly), so an offset with clearance c vouches for its
+        neighbours within c - threshold: they are not searched. ``threshold_m`` must lie
+        under the sweep's ``up_to_m`` (an inf there only says "at least up_to")."""
+        k = top
+        while k >= 0:
+            c = min(self.at(k), self._up_to)  # inf: farther than up_to
+            if c < threshold_m:
+                return float(self._offsets[k])
+            j = k - 1
+            while j >= 0 and self._offsets[k] - self._offsets[j] < c - threshold_m - 1e-12:  # (rounding's slack)
+                j -= 1
+            k = j
+        return 0.0
 
 
 def capsule_clearance(points_W: np.ndarray, capsule_W) -> np.ndarray:
@@ -93,20 +138,25 @@ def rank_approaches(
     hand, never over the arm). Empty when every line runs the object a long way through
     the hand, or into the forearm."""
     object_points_W = np.asarray(object_points_W, float)
+    if object_points_W.ndim != 2 or object_points_W.shape[1] != 3 or not len(object_points_W):
+        raise ValueError(f"object_points_W must be a non-empty (M, 3) array of points, got shape {object_points_W.shape}")
     tree = cKDTree(np.asarray(hand_points_W, float))
     palm = np.asarray(palm_normal_W, float) / np.linalg.norm(palm_normal_W)
     back = np.asarray(gripper_back_W, float) / np.linalg.norm(gripper_back_W)
     candidates = np.vstack([hemisphere_directions(palm, directions), back])
     offsets = np.arange(0.0, max(distances_m) + 1e-9, step_m)
+    up_to = max(start_clearance_m, path_clearance_m) + 1e-3
+    # Each object point's distance to the hand where it lies, to leave out of each search
+    # the points that cannot come near the hand (``sweep_clearance``).
+    start_distance, _ = tree.query(object_points_W, distance_upper_bound=offsets[-1] + up_to)
     options = []
     for u in candidates:
-        clearance = sweep_clearance(tree, object_points_W, u, offsets, up_to_m=max(start_clearance_m, path_clearance_m) + 1e-3)
+        clearance = _LazySweep(tree, object_points_W, u, offsets, up_to, start_distance)
         for distance in sorted(distances_m):
-            on_path = clearance[offsets <= distance + 1e-9]
-            if on_path[-1] < start_clearance_m:
+            top = int(np.flatnonzero(offsets <= distance + 1e-9)[-1])
+            if clearance.at(top) < start_clearance_m:
                 continue
-            close = np.flatnonzero(on_path < path_clearance_m)
-            run = float(offsets[close[-1]]) if len(close) else 0.0
+            run = clearance.last_below(top, path_clearance_m)
             if run <= max_contact_m and (forearm_W is None or capsule_clearance(
                     object_points_W[None] + offsets[offsets <= distance + 1e-9, None, None] * u, forearm_W).min()
                     >= forearm_clearance_m):

@@ -304,6 +304,7 @@ def plan_handover_motion(
     config: HandoverMotionConfig = HandoverMotionConfig(),
     carry_tilt=None,
     q_pick_seed: np.ndarray | None = None,
+    shared_models: dict | None = None,
 ) -> HandoverMotionPlan:
     """Raises ``PlanningError`` (segment and reason) when any part cannot be planned.
     ``carry_tilt`` (``pick.CarryTiltLimit``): the orientations the carries with the
@@ -311,15 +312,22 @@ def plan_handover_motion(
     selection's joints at the table pick; the pre-grasp is solved on its arm branch first.
     The grasp may be taken with the fingers swapped (``wrist_turn_for_shorter_moves``;
     the plan's ``fingers_swapped`` and ``X_WG_handover`` say so): the same hold on the
-    object, wrist 3 half a turn round."""
+    object, wrist 3 half a turn round. ``shared_models``: a dict kept across calls with the
+    same ``mounting``, ``object_model``, ``X_WO_table``, table, ``hand_vertices_W`` and
+    ``forearm_W`` (``plan_over_grasps``' fallbacks), for the two robot models built from
+    those alone (each costs tens of milliseconds with the hand's spheres); "models" in
+    ``planning_s`` then counts only the first call's."""
     t_all = time.perf_counter()
     lim = config.limits
     common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m, **hand_obstacles(hand_vertices_W, forearm_W))
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     # The world as the robot meets it: the object on the table; then carrying it.
-    arm_free = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
-    arm_empty = ArmModel(mounting, **common)
+    models = {} if shared_models is None else shared_models
+    if "free" not in models:
+        models["free"] = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
+        models["empty"] = ArmModel(mounting, **common)
+    arm_free, arm_empty = models["free"], models["empty"]
     timings["models"] = time.perf_counter() - t0
 
     X_OG = np.asarray(X_OG, float)
@@ -375,7 +383,7 @@ def plan_handover_motion(
     # into it is refused before the arm moves (at speed, that is a protective stop).
     approach = plan_straight(arm_free, "approach the object", ik["pre-grasp"], X_WG_grasp,
                              dataclasses.replace(lim, check_clearance_m=0.0),
-                             tcp_speed_m_s=config.pick_approach_speed_m_s, min_distance_m=None)
+                             tcp_speed_m_s=config.pick_approach_speed_m_s, min_distance_m=None, gentle_stop=True)
     approach.min_clearance_m = float("inf")  # the fingers straddle the object: no margin to report
     timings["approach_object"] = time.perf_counter() - t0
     segments.append(approach)
@@ -524,6 +532,7 @@ def plan_over_grasps(selection, X_WG_selected: np.ndarray, object_model, **plan_
     failed too. ``plan_kwargs``: the rest of ``plan_handover_motion``'s arguments."""
     X_WO_selected = np.asarray(X_WG_selected, float) @ np.linalg.inv(selection.grasp.X_OG)
     first_error = None
+    shared_models: dict = {}
     for k, option in enumerate((selection, *selection.fallbacks)):
         # A fallback for another imagined configuration carries its own handover pose.
         X_WO_handover = X_WO_selected if option.other_configuration_X_WO is None else np.asarray(option.other_configuration_X_WO, float)
@@ -531,7 +540,7 @@ def plan_over_grasps(selection, X_WG_selected: np.ndarray, object_model, **plan_
             plan = plan_handover_motion(
                 object_model=object_model, X_OG=option.grasp.X_OG, X_WG_handover=X_WO_handover @ option.grasp.X_OG,
                 carry_tilt=carry_tilt(option.grasp, object_model), q_handover_seed=option.q_handover_rad,
-                q_pick_seed=option.q_pick_rad, **plan_kwargs)
+                q_pick_seed=option.q_pick_rad, shared_models=shared_models, **plan_kwargs)
             return plan, k
         except PlanningError as e:
             first_error = first_error or e

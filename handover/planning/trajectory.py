@@ -322,34 +322,47 @@ def plan_straight(
     knots: int = 5,
     min_distance_m: float | None = 0.0,
     check: bool = True,
+    gentle_stop: bool = False,
 ) -> Segment:
     """The TCP along a straight line (orientation fixed) from its pose at ``q_start`` to
     ``X_WG_goal``, by IK at evenly spaced poses, each seeded by the last; timed with a
-    smooth speed profile whose peak is ``tcp_speed_m_s``."""
+    smooth speed profile whose peak is ``tcp_speed_m_s``. ``gentle_stop``: a profile whose
+    deceleration fades out to none at the end (a quintic), with more poses along the line's end, for
+    a stop a millimetre or two off a surface: in the simulation the arm tracking the cubic
+    profile's abrupt stop from 0.4 m/s ran 2.0 mm past the end of a pick's approach, and
+    the fingertips into the table (1.4 mm past with this one, none at 0.1 m/s).
+    It takes a quarter longer for the same peak speed."""
     t0 = time.perf_counter()
     q_start = np.asarray(q_start, float)
     X0 = arm.tcp_pose(q_start)
     X1 = np.asarray(X_WG_goal, float)
     length = float(np.linalg.norm(X1[:3, 3] - X0[:3, 3]))
+    # Where along the line each pose is (shares of it); a gentle stop adds poses at its end,
+    # where the spline must follow the profile's slow tail.
+    s = np.linspace(0.0, 1.0, knots)
+    if gentle_stop:
+        s = np.union1d(s, 1.0 - np.array([0.15, 0.08, 0.04, 0.015]))
+        s = s[np.r_[True, np.diff(s) > 1e-6]]  # one pose where a share is already a knot's
     qs, q_prev = [q_start], q_start
-    for k in range(1, knots):
+    for share in s[1:]:
         X = X1.copy()
-        X[:3, 3] = X0[:3, 3] + (X1[:3, 3] - X0[:3, 3]) * k / (knots - 1)
+        X[:3, 3] = X0[:3, 3] + (X1[:3, 3] - X0[:3, 3]) * share
         r = arm.solve_ik(X, q_prev, min_distance_m=min_distance_m)
         if not r.success:
-            raise PlanningError(name, f"no IK along the straight line at {100 * k / (knots - 1):.0f}% ({r.reason})")
+            raise PlanningError(name, f"no IK along the straight line at {100 * share:.0f}% ({r.reason})")
         if np.max(np.abs(r.q - q_prev)) > 0.5:
             raise PlanningError(name, "the straight line needs a joint flip (a singularity or the limits)")
         qs.append(r.q)
         q_prev = r.q
     speed = tcp_speed_m_s or limits.approach_tcp_speed_m_s
-    # A smoothstep profile has peak speed 1.5 L / T.
-    duration = max(0.3, 1.5 * length / speed)
-    s = np.linspace(0.0, 1.0, knots)
-    # Knot times of a smoothstep s(t) = 3u^2 - 2u^3: invert numerically.
+    # A smoothstep s(u) = 3u^2 - 2u^3 has peak speed 1.5 L / T; the quintic
+    # 10u^3 - 15u^4 + 6u^5, which starts and ends with no acceleration, 1.875 L / T.
     u = np.linspace(0, 1, 400)
-    s_of_u = 3 * u**2 - 2 * u**3
-    times = np.interp(s, s_of_u, u) * duration
+    if gentle_stop:
+        duration, s_of_u = max(0.3, 1.875 * length / speed), 10 * u**3 - 15 * u**4 + 6 * u**5
+    else:
+        duration, s_of_u = max(0.3, 1.5 * length / speed), 3 * u**2 - 2 * u**3
+    times = np.interp(s, s_of_u, u) * duration  # the knots' times: the profile inverted
     traj = PiecewisePolynomial.CubicShapePreserving(times, np.column_stack(qs), zero_end_point_derivatives=True)
     seg = Segment(name, traj, time.perf_counter() - t0)
     if check:

@@ -71,7 +71,10 @@ class GraspSelectionSystem(LeafSystem):
                 result = GraspSelection(False, reason="no feasible grasp: no imagined hand to select against",
                                         failure=Failure.NO_SELECTION_INPUT)
             else:
-                hand_surface, forearm = observed_hand_obstacles(real)
+                # The reach checks keep the gripper off the hand as the planner will: as seen
+                # and as it opens to make way (a grasp whose handover pose only the hand as
+                # seen leaves room for fails the plan, and its fallbacks are tried instead).
+                hand_surface, forearm = observed_hand_obstacles(real, making_way=True)
                 found, used = select_over_imagined_hands(
                     obj, hands, real.frame, self._mounting, self._X_WO.Eval(context).GetAsMatrix4(),
                     real_hand_vertices_W=hand_surface, forearm_W=forearm,

@@ -2,6 +2,7 @@
 it open, around a finger that stands in the way, and never through an enclosing hand."""
 
 import numpy as np
+import pytest
 
 from handover.planning.approach import hemisphere_directions, rank_approaches
 
@@ -69,3 +70,35 @@ def test_capsule_clearance_is_the_distance_to_the_capsule():
     capsule = (np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1)
     points = np.array([[[0.5, 0.3, 0.0], [1.2, 0.0, 0.0]], [[-0.3, 0.0, 0.4], [0.5, 0.05, 0.0]]])
     assert np.allclose(capsule_clearance(points, capsule), [0.1, -0.05])
+
+
+@pytest.mark.parametrize("finger_height_m", [0.0, 0.075])  # beside the object; over it, where the lines start
+def test_the_lines_are_those_a_sweep_of_every_offset_finds(finger_height_m):
+    # rank_approaches searches only the offsets a line's start and run need, and only the
+    # object points that can come near the hand; sweeping every point over every offset
+    # along every line (the plain way) must give the same lines.
+    from scipy.spatial import cKDTree
+
+    from handover.planning.approach import sweep_clearance
+
+    rng = np.random.default_rng(7)
+    finger = _grid([0.03], np.linspace(-0.03, 0.03, 13), np.linspace(0.0, 0.05, 11)) + [0.0, 0.0, finger_height_m]
+    hand = np.vstack([PALM, finger]) + rng.normal(0.0, 0.002, (len(PALM) + len(finger), 3))
+    back = np.array([1.0, 0.0, 0.3])
+    got = rank_approaches(OBJECT, hand, PALM_NORMAL, gripper_back_W=back)
+    tree, offsets, want = cKDTree(hand), np.arange(0.0, 0.16 + 1e-9, 0.005), []
+    for u in np.vstack([hemisphere_directions(PALM_NORMAL, 48), back / np.linalg.norm(back)]):
+        clearance = sweep_clearance(tree, OBJECT, u, offsets, up_to_m=0.021)
+        for distance in (0.08, 0.12, 0.16):
+            on_path = clearance[offsets <= distance + 1e-9]
+            if on_path[-1] < 0.02:
+                continue
+            close = np.flatnonzero(on_path < 0.008)
+            run = float(offsets[close[-1]]) if len(close) else 0.0
+            if run <= 0.05:
+                want.append((tuple(u), distance, run))
+            break
+    assert len(got) > 5 and any(o.contact_run_m > 0 for o in got)
+    assert sorted((tuple(o.direction_W), o.distance_m, o.contact_run_m) for o in got) == sorted(want)
+    with pytest.raises(ValueError, match="non-empty"):
+        rank_approaches(np.zeros((0, 3)), hand, PALM_NORMAL, gripper_back_W=back)

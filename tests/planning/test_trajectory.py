@@ -57,6 +57,30 @@ def test_straight_approach_keeps_the_tcp_on_the_line(world):
     assert off_line.max() < 0.003 and abs(p[-1, 2] - X_low[2, 3]) < 1e-3
 
 
+def test_a_gentle_stop_ends_the_line_slowly_within_its_peak_speed(world):
+    # Down onto a surface: the last millimetres come in slowly, so the arm tracking the
+    # profile does not run past the end (the cubic's abrupt stop drove fingertips into
+    # the table in the simulation).
+    arm, _, X, q_goal = world
+    X_low = X.copy()
+    X_low[2, 3] -= 0.10
+
+    def speeds(seg):
+        ts, qs = dense_samples(seg.trajectory, 0.002)
+        p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
+        v = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(ts)
+        left = np.linalg.norm(p[1:] - p[-1], axis=1)  # distance still to go
+        return v, left, p
+
+    tail_speed = {}
+    for gentle in (False, True):
+        seg = plan_straight(arm, "approach", q_goal, X_low, tcp_speed_m_s=0.4, gentle_stop=gentle)
+        v, left, p = speeds(seg)
+        assert v.max() <= 0.4 * 1.15 and abs(p[-1, 2] - X_low[2, 3]) < 1e-3  # the spline overshoots its profile a little
+        tail_speed[gentle] = v[left < 0.001].max()
+    assert tail_speed[True] < 0.5 * tail_speed[False]  # under half the cubic's over the last millimetre
+
+
 def test_the_tcp_slows_to_a_quarter_metre_per_second_near_the_hand(world):
     arm, hand, _, q_goal = world
     X = np.eye(4)
