@@ -139,12 +139,11 @@ def _grasp_report(object_id: str, hand: str, args, imaginer=None) -> dict:
     X_WO_table = object_pose_on_table(scenario).GetAsMatrix4()
     # The reach checks keep off the hand as seen and as it opens to make way, as the
     # diagram's selection does (observed_hand_obstacles(making_way=True)).
-    from handover.hand import pose_hand
-    from handover.hand.closing import opened_hand_pose
+    from handover.planning.handover_grasp import hand_surface_W
 
-    hand_surface = np.vstack([real.vertices_W_m, pose_hand(opened_hand_pose(real.pose))[0]])
     result, imagined = select_over_imagined_hands(
-        obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=hand_surface, forearm_W=forearm, seed=args.seed,
+        obj, hands, real.frame, mounting, X_WO_table, real_hand_vertices_W=hand_surface_W(real.pose, making_way=True),
+        forearm_W=forearm, seed=args.seed,
         real_hand_pose=real.pose)
     sel = result.selection
     out = {

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handover.hand import theta_to_anatomical_angles
-from handover.hand.limits import LIMITS_RAD
+from handover.hand.limits import LIMITS_RAD, STRAIGHTEST_FLEXION_RAD
 from handover.modelgen.receiver_hand import receiver_joints
 from handover.types import Hand
 
@@ -24,19 +24,19 @@ def receiver_joint_positions(theta_rad: np.ndarray, side: Hand | str) -> np.ndar
     return np.array([angles[j.hand_joint, j.dof] for j in receiver_joints()])
 
 
-def _flexion_towards(q_receive: np.ndarray, share: float, goal) -> np.ndarray:
-    """Each flexion joint ``share`` of the way to ``goal(lower, upper)`` of its limits;
+def _flexion_towards(q_receive: np.ndarray, share: float, goal_rad: np.ndarray) -> np.ndarray:
+    """Each flexion joint ``share`` of the way to its hand joint's ``goal_rad`` (16,);
     abduction kept as it was (the fingers move in the plane they are in)."""
     q = np.array(q_receive, float)
     for k, j in enumerate(receiver_joints()):
         if j.dof == 0:
-            q[k] = q[k] + share * (goal(*LIMITS_RAD[j.hand_joint, 0]) - q[k])
+            q[k] = q[k] + share * (goal_rad[j.hand_joint] - q[k])
     return q
 
 
 def closed_joint_positions(q_receive: np.ndarray, closure: float = 0.85) -> np.ndarray:
     """Where the fingers head when they grip: flexion most of the way to its limit."""
-    return _flexion_towards(q_receive, closure, lambda lo, hi: hi)
+    return _flexion_towards(q_receive, closure, LIMITS_RAD[:, 0, 1])
 
 
 def digit_of_joint(hand_joint: int) -> str:
@@ -80,8 +80,9 @@ def _flexion_segments_on() -> tuple[tuple[int, frozenset[int]], ...]:
 
 def opened_joint_positions(q_receive: np.ndarray, opening: float = 0.6) -> np.ndarray:
     """The hand opened to let an object in: flexion this share of the way back to the
-    joints' straightest (their lower limit, or 0 where the limit allows hyperextension)."""
-    return _flexion_towards(q_receive, opening, lambda lo, hi: min(max(0.0, lo), hi))
+    joints' straightest (``limits.STRAIGHTEST_FLEXION_RAD``; ``hand.closing`` opens the
+    planner's prediction of the hand the same way)."""
+    return _flexion_towards(q_receive, opening, STRAIGHTEST_FLEXION_RAD)
 
 
 def smoothstep(s):

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from handover.hand.limits import LIMITS_RAD, anatomical_angles_to_theta, theta_to_anatomical_angles
+from handover.hand.limits import LIMITS_RAD, STRAIGHTEST_FLEXION_RAD, anatomical_angles_to_theta, theta_to_anatomical_angles
 from handover.hand.skeleton import DIGIT_JOINTS
 from handover.types import Hand, HandPose
 
@@ -62,10 +62,9 @@ def _posed_vertex_ids(side: Hand) -> tuple[np.ndarray, np.ndarray, dict[int, np.
 
 
 def _opened_flexion(angles: np.ndarray, open_share: float) -> np.ndarray:
-    """The flexion joints ``open_share`` of the way back to straight (their lower limit, or
-    0 where it allows hyperextension), from anatomical ``angles`` (16, 3)."""
-    straight = np.clip(0.0, LIMITS_RAD[1:, 0, 0], LIMITS_RAD[1:, 0, 1])
-    return angles[1:, 0] + open_share * (straight - angles[1:, 0])
+    """The flexion joints ``open_share`` of the way back to their straightest
+    (``limits.STRAIGHTEST_FLEXION_RAD``), from anatomical ``angles`` (16, 3)."""
+    return angles[1:, 0] + open_share * (STRAIGHTEST_FLEXION_RAD[1:] - angles[1:, 0])
 
 
 def opened_hand_pose(pose: HandPose, open_share: float = OPEN_SHARE) -> HandPose:

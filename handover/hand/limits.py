@@ -79,6 +79,9 @@ def _limits_rad() -> np.ndarray:
 
 
 LIMITS_RAD = _limits_rad()
+# Each joint's straightest flexion (16,): 0, or its limit where that does not allow
+# straight (the root's row is unlimited). A hand opening to make way heads here.
+STRAIGHTEST_FLEXION_RAD = np.clip(0.0, LIMITS_RAD[:, 0, 0], LIMITS_RAD[:, 0, 1])
 
 
 class JointLimitError(ValueError):

@@ -74,14 +74,14 @@ class _LazySweep:
     """``sweep_clearance`` along one line, computed at an offset only when asked for."""
 
     def __init__(self, tree, points_W, direction_W, offsets_m, up_to_m, start_distance_m):
-        self._args = (tree, points_W, direction_W)
+        self._tree, self._points, self._u = tree, points_W, direction_W
         self._offsets, self._up_to, self._start = offsets_m, up_to_m, start_distance_m
         self._known: dict[int, float] = {}
 
     def at(self, k: int) -> float:
         if k not in self._known:
-            tree, points, u = self._args
-            self._known[k] = float(sweep_clearance(tree, points, u, self._offsets[k:k + 1], self._up_to, self._start)[0])
+            self._known[k] = float(sweep_clearance(self._tree, self._points, self._u, self._offsets[k:k + 1], self._up_to,
+                                                   self._start)[0])
         return self._known[k]
 
     def last_below(self, top: int, threshold_m: float) -> float:
@@ -153,13 +153,13 @@ def rank_approaches(
     for u in candidates:
         clearance = _LazySweep(tree, object_points_W, u, offsets, up_to, start_distance)
         for distance in sorted(distances_m):
-            top = int(np.flatnonzero(offsets <= distance + 1e-9)[-1])
+            on_path = offsets[offsets <= distance + 1e-9]
+            top = len(on_path) - 1
             if clearance.at(top) < start_clearance_m:
                 continue
             run = clearance.last_below(top, path_clearance_m)
             if run <= max_contact_m and (forearm_W is None or capsule_clearance(
-                    object_points_W[None] + offsets[offsets <= distance + 1e-9, None, None] * u, forearm_W).min()
-                    >= forearm_clearance_m):
+                    object_points_W[None] + on_path[:, None, None] * u, forearm_W).min() >= forearm_clearance_m):
                 preference = float(u @ palm + 0.25 * (u @ back) - run / max_contact_m)
                 options.append(ApproachOption(u, float(distance), run, preference))
             break

@@ -180,22 +180,26 @@ def _hull_vertices_O(object_model) -> np.ndarray:
 HAND_SPHERE_COVER_M = 0.002  # every hand vertex this near a sphere's surface (200 on a hand covered it to 1-1.5 mm)
 
 
-def observed_hand_obstacles(observation, making_way: bool = False) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
-    """From a perceived hand (HandObservation): its surface (the fitted pose's vertices)
-    and its forearm, a capsule back from the wrist along the forearm's seen axis (where it
-    was not seen, opposite the hand's direction). ``making_way``: the surface also as the
-    hand opens to let the object in (``hand.closing.opened_hand_pose``), for the motion
-    into it: the fingers straighten towards the approaching gripper, and the gripper's body
-    struck an opened fingertip that the hand as seen kept clear of."""
-    vertices = None
-    if observation.pose is not None:
-        from handover.hand import get_hand_model
-        from handover.hand.closing import opened_hand_pose
+def hand_surface_W(pose: HandPose, making_way: bool = False) -> np.ndarray:
+    """A posed hand's surface vertices (V, 3); ``making_way``: also as the hand opens to let
+    the object in (``hand.closing.opened_hand_pose``), stacked after them (2V, 3): the
+    fingers straighten towards the approaching gripper, and the gripper's body struck an
+    opened fingertip that the hand as seen kept clear of."""
+    from handover.hand import get_hand_model
+    from handover.hand.closing import opened_hand_pose
 
-        model = get_hand_model(observation.pose.side)
-        vertices, _ = model.pose_hand(observation.pose)
-        if making_way:
-            vertices = np.vstack([vertices, model.pose_hand(opened_hand_pose(observation.pose))[0]])
+    model = get_hand_model(pose.side)
+    vertices, _ = model.pose_hand(pose)
+    if making_way:
+        vertices = np.vstack([vertices, model.pose_hand(opened_hand_pose(pose))[0]])
+    return vertices
+
+
+def observed_hand_obstacles(observation, making_way: bool = False) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+    """From a perceived hand (HandObservation): its surface (``hand_surface_W`` of the
+    fitted pose, ``making_way`` or not) and its forearm, a capsule back from the wrist
+    along the forearm's seen axis (where it was not seen, opposite the hand's direction)."""
+    vertices = None if observation.pose is None else hand_surface_W(observation.pose, making_way)
     forearm = None
     if observation.keypoints_W_m is not None and observation.frame is not None:
         wrist = observation.keypoints_W_m[0]

@@ -314,16 +314,19 @@ def plan_handover_motion(
     the plan's ``fingers_swapped`` and ``X_WG_handover`` say so): the same hold on the
     object, wrist 3 half a turn round. ``shared_models``: a dict kept across calls with the
     same ``mounting``, ``object_model``, ``X_WO_table``, table, ``hand_vertices_W`` and
-    ``forearm_W`` (``plan_over_grasps``' fallbacks), for the two robot models built from
-    those alone (each costs tens of milliseconds with the hand's spheres); "models" in
-    ``planning_s`` then counts only the first call's."""
+    ``forearm_W`` (``plan_over_grasps``' fallbacks), for what is built from those alone:
+    the hand's obstacle spheres, and two robot models (each costs tens of milliseconds with
+    the spheres); "models" in ``planning_s`` then counts only the first call's."""
     t_all = time.perf_counter()
     lim = config.limits
-    common = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m, **hand_obstacles(hand_vertices_W, forearm_W))
+    models = {} if shared_models is None else shared_models
+    if "common" not in models:
+        models["common"] = dict(table_size_m=table_size_m, table_center_xy_m=table_center_xy_m,
+                                **hand_obstacles(hand_vertices_W, forearm_W))
+    common = models["common"]
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     # The world as the robot meets it: the object on the table; then carrying it.
-    models = {} if shared_models is None else shared_models
     if "free" not in models:
         models["free"] = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
         models["empty"] = ArmModel(mounting, **common)
