@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from handover.planning.pick import GRAVITY_M_S2
-from handover.planning.ur5e_ik import tcp_position_W
+from handover.planning.ur5e_ik import joint_offset_for_tcp_shift, tcp_position_W
 from handover.types import FINAL_APPROACH_SEGMENT, Failure, HandoverStatus, Stage
 
 
@@ -80,6 +80,28 @@ class SequencerConfig:
     release_clearance_m: float = 0.01
     release_min_s: float = 0.4
     release_timeout_s: float = 1.5
+    # From the release until the fingers are clear of the object, the arm yields to what
+    # the object presses on the gripper, as a person handing something over lets the taker
+    # move it: a receiver lifting and drawing the object they now hold pressed it 10-26 N
+    # into an open finger (4.5 mm off a bottle's cap), and sliding the fingers off then
+    # dragged it out of their hand (14 of 288 episodes). The TCP moves along the external
+    # force beyond ``yield_deadband_n`` at (force beyond it) / ``yield_damping_n_s_m``, at
+    # most ``yield_max_speed_m_s`` and ``yield_max_offset_m`` in all; a force that draws the
+    # gripper on along its approach (the friction of the fingers sliding off), or down by
+    # up to the object's weight, is not followed; no joint moves faster than
+    # ``yield_max_joint_rate_rad_s`` for it. The arm yields while the planned retreat is
+    # within ``yield_zone_m`` of where the release began (the fingers slide 6 cm off,
+    # ``handover_grasp.WITHDRAW_DISTANCE_M``), and the offset is walked back at
+    # ``yield_return_m_s`` beyond it, so the arm goes home on its planned path, clear of
+    # the person.
+    yield_deadband_n: float = 4.0
+    yield_damping_n_s_m: float = 150.0
+    yield_max_speed_m_s: float = 0.10
+    yield_max_offset_m: float = 0.04
+    yield_max_joint_rate_rad_s: float = 0.5
+    yield_zone_m: float = 0.08
+    yield_return_m_s: float = 0.05
+    yield_singular_damping: float = 0.03  # of the Jacobian's inverse (m): the yield fades near a singular arm
     settle_s: float = 0.3  # after the retreat, before "done"
     # Closed this near the stop: nothing in the gripper. Closing on nothing, the fingers
     # reach the stop; a grip on a thin part stops them short of it (eyeglasses held on a
@@ -186,6 +208,12 @@ class _Memory:
     t_hand_touched: float | None = None  # waiting: when the hand first moved the object
     early_withdrawal: object = None  # the plan's withdrawal from where the hand stopped the approach
     wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
+    q_released_at: np.ndarray | None = None  # the arm's command when the gripper began to open
+    # The yield: the TCP's commanded shift (m), and the joint offset that makes it (rad);
+    # replaced, never mutated in place (the memory is copied shallowly).
+    yield_offset_W: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yield_dq: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    t_yield: float | None = None  # when the yield was last updated
 
     @property
     def touched_early_s(self) -> float | None:
@@ -296,6 +324,50 @@ class HandoverSequence:
     def _next_request(self) -> int:
         self.m.request += 1
         return self.m.request
+
+    def _yield(self, x: SequencerInputs, active: bool) -> bool:
+        """Command the arm ``SequencerOutputs.q_command`` (and ``q_rate``: the plan's) moved
+        by the yield (``SequencerConfig.yield_*``), updated from this tick's flange force:
+        followed while ``active``, walked back otherwise. The yield is kept as a joint
+        offset, grown each tick by the joints' share of that tick's TCP motion (damped near
+        a singular arm and capped in rate, so a stretched elbow yields less, never
+        lurches). The command is this tick's offset with the rate that reaches the next
+        tick's, so the driver ramps it between ticks as it does a plan. Returns whether the
+        command is the plan's own (no offset now or next)."""
+        m, cfg, o = self.m, self.cfg, self.out
+        q_path, before = o.q_command, m.yield_dq
+        dt = 0.0 if m.t_yield is None else max(x.t - m.t_yield, 0.0)
+        m.t_yield = x.t
+        force = np.asarray(x.wrench, float)[:3]
+        if active and np.all(np.isfinite(force)):
+            f = self._external_force(force, holding=False)
+            approach = np.asarray(m.plan.X_WG_handover, float)[:3, 2]
+            f = f - max(float(f @ approach), 0.0) * approach  # not drawn on into the hand
+            # Nor down by the object's weight: fingers still bearing some of it as they open
+            # are not the taker moving it, and following them would lower it onto the hand.
+            weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
+            f = f + np.array([0.0, 0.0, min(max(-float(f[2]), 0.0), weight)])
+            excess = float(np.linalg.norm(f)) - cfg.yield_deadband_n
+            if excess > 0.0 and dt > 0.0:
+                step = min(excess / cfg.yield_damping_n_s_m, cfg.yield_max_speed_m_s) * dt * f / np.linalg.norm(f)
+                # Kept within the bound, not stopped at it: a force back from it is followed.
+                to = m.yield_offset_W + step
+                step = to * min(1.0, cfg.yield_max_offset_m / float(np.linalg.norm(to))) - m.yield_offset_W
+                dq = joint_offset_for_tcp_shift(q_path + m.yield_dq, step, damping=cfg.yield_singular_damping)
+                share = min(1.0, cfg.yield_max_joint_rate_rad_s * dt / max(float(np.max(np.abs(dq))), 1e-12))
+                m.yield_dq = m.yield_dq + share * dq
+                m.yield_offset_W = m.yield_offset_W + share * step
+        elif not active and np.any(m.yield_dq):
+            # Walked back along the joint offset, at the TCP's return speed and within the joints' rate.
+            norm = float(np.linalg.norm(m.yield_offset_W))
+            keep = max(norm - cfg.yield_return_m_s * dt, 0.0) / norm if norm > 0.0 else 0.0
+            keep = max(keep, 1.0 - cfg.yield_max_joint_rate_rad_s * dt / float(np.max(np.abs(m.yield_dq))))
+            m.yield_dq, m.yield_offset_W = m.yield_dq * keep, m.yield_offset_W * keep
+        o.q_command = q_path + before
+        if dt > 0.0 and np.any(m.yield_dq != before):
+            rate = (m.yield_dq - before) / dt
+            o.q_rate = rate if o.q_rate is None else o.q_rate + rate
+        return not np.any(before) and not np.any(m.yield_dq)
 
     def _retreat_path(self):
         """Released, the person holding the object: the plan's withdrawal (the fingers
@@ -502,6 +574,10 @@ class HandoverSequence:
             o.gripper_width_m = self.open_width_m
             if m.width_at_release is None:
                 m.width_at_release = x.gripper_width_m
+                m.q_released_at = o.q_command.copy()
+            if not m.failed_after_pick:
+                o.q_command = m.q_released_at
+                self._yield(x, active=True)
             clear = min(self.open_width_m - 1e-4, m.width_at_release + 2.0 * self.cfg.release_clearance_m)
             waited = t - m.t_stage
             if (x.gripper_width_m >= clear and waited >= self.cfg.release_min_s) or waited >= self.cfg.release_timeout_s:
@@ -511,7 +587,14 @@ class HandoverSequence:
             path = self._retreat_path()
             tau = t - m.t_stage + (m.retreat_offset_s if path is m.plan.retreat else 0.0)
             o.follow(path, tau)
-            if tau >= path.end_time() + self.cfg.settle_s:
+            if self.status.released and not m.failed_after_pick:
+                # Yielding while the fingers slide off; beyond, and at the path's end, walked back.
+                near = tau < path.end_time() and np.linalg.norm(tcp_position_W(o.q_command) - tcp_position_W(m.q_released_at)) \
+                    <= self.cfg.yield_zone_m
+                on_plan = self._yield(x, active=near)
+            else:
+                on_plan = True
+            if tau >= path.end_time() + self.cfg.settle_s and on_plan:  # home, the yield walked back
                 self._enter(Stage.FAILED if m.failed_after_pick else Stage.DONE, t)
         return o
 

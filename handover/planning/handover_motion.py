@@ -72,6 +72,12 @@ class HandoverMotionConfig:
 # smoothstep profile's peak; the retimed check measures it against the limit).
 FINAL_APPROACH_SPEED_SHARE = 0.96
 
+# A person taking an object lifts it off the gripper and draws it to themselves: the
+# simulated receiver lifts it 1.5 cm and draws it 1 cm, and a fingertip of the way home
+# that passed 1 cm over a can where it had been handed over struck it there. The way home
+# keeps off the object raised by this much too.
+TAKE_LIFT_M = 0.03
+
 # The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
 TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home", "withdrawal",
                 "early_withdrawals")
@@ -263,7 +269,8 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
 
 
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
-                               limits: MotionLimits, hand_center_W, distance_m: float) -> list[Segment]:
+                               limits: MotionLimits, hand_center_W, distance_m: float,
+                               arm_by_lifted_object=None) -> list[Segment]:
     """After the release, the person holding the object where it was handed over: the
     fingers slide off it straight back along the gripper's own axis, the one line on which
     open fingers cannot catch it between them, then the arm goes home clear of the hand,
@@ -272,17 +279,27 @@ def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover
     object (a cup dragged 15 cm out of the receiver's grip at 20 N). Raises
     ``PlanningError`` where either part cannot be planned. ``arm_empty``: the robot with the
     hand and forearm as obstacles; ``arm_by_object`` (made when needed): with the object
-    too, where it was handed over."""
+    too, where it was handed over; ``arm_by_lifted_object`` (likewise, optional): with it
+    there and ``TAKE_LIFT_M`` above, where a person taking it lifts it to."""
     out = _slide_off(arm_empty, q_handover, X_WG_handover, limits, distance_m)
     q_out = out.trajectory.value(out.trajectory.end_time()).ravel()
     # Home straight, or over a detour when that does not converge: from where the fingers
     # came off, drawn back towards the robot's base and up (straight up or further along
-    # the gripper's axis is often out of the arm's reach there).
-    arm = arm_by_object()
-    home = plan_transit(arm, "return home", q_out, q_home, limits,
-                        via_candidates=lambda: (None, *_waypoints(arm, _towards_base(backed_off(X_WG_handover, distance_m)), q_out,
-                                                                  0.0)))
-    return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
+    # the gripper's axis is often out of the arm's reach there). Clear of the object where
+    # the person may have lifted it by then (``arm_by_lifted_object``), or, where that
+    # cannot be planned, of it where it was handed over.
+    failures = []
+    for make in ((arm_by_lifted_object,) if arm_by_lifted_object is not None else ()) + (arm_by_object,):
+        arm = make()
+        try:
+            home = plan_transit(arm, "return home", q_out, q_home, limits,
+                                via_candidates=lambda: (None, *_waypoints(arm, _towards_base(backed_off(X_WG_handover, distance_m)),
+                                                                          q_out, 0.0)))
+        except PlanningError as e:
+            failures.append(e)
+            continue
+        return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
+    raise failures[-1]
 
 
 def plan_handover_motion(
@@ -490,9 +507,13 @@ def plan_handover_motion(
     early_withdrawals, early_moves = (), []
     # The robot with the object where it was handed over: made once, when first needed.
     arm_by_object = functools.cache(lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
+    X_WO_lifted = X_WO_handover.copy()
+    X_WO_lifted[2, 3] += TAKE_LIFT_M
+    arm_by_lifted_object = lambda: ArmModel(  # noqa: E731 (made only when a withdrawal is planned)
+        mounting, obstacles=((object_model.sdf_path, X_WO_handover), (object_model.sdf_path, X_WO_lifted)), **common)
     try:
         withdrawal_segments = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home, lim,
-                                                         hand_center_W, config.withdraw_distance_m)
+                                                         hand_center_W, config.withdraw_distance_m, arm_by_lifted_object)
         withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
     except PlanningError as e:  # the retreat serves instead
         withdrawal_failed = f"{e.segment}: {e.reason}"

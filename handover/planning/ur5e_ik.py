@@ -30,10 +30,39 @@ def tcp_position_W(q: np.ndarray) -> np.ndarray:
     """The 2FG7's TCP in the world at joints q (6,): the UR5e's base_link sits at the world
     origin, as the station and ``ArmModel`` weld it, and the TCP is ``TCP_OFFSET_M`` out
     along the flange's z."""
+    return tcp_pose_W(q)[:3, 3]
+
+
+def tcp_pose_W(q: np.ndarray) -> np.ndarray:
+    """The 2FG7's TCP pose in the world (4x4) at joints q (6,), oriented as the flange."""
     from handover.modelgen.gripper_2fg7 import TCP_OFFSET_M
 
     X = dh_forward_kinematics(np.asarray(q, float))
-    return X[:3, 3] + X[:3, 2] * TCP_OFFSET_M
+    X[:3, 3] += X[:3, 2] * TCP_OFFSET_M
+    return X
+
+
+def joint_offset_for_tcp_shift(q: np.ndarray, shift_W: np.ndarray, step_rad: float = 1e-6, damping: float = 1e-3) -> np.ndarray:
+    """The joint offset (6,) that moves the TCP by ``shift_W`` (3, m, small) from joints q
+    and keeps its orientation: the TCP's Jacobian by finite differences of the forward
+    kinematics, inverted by damped least squares (bounded near a singular wrist), with one
+    Newton correction (a 3 cm shift then lands within a few tenths of a millimetre)."""
+    q = np.asarray(q, float)
+    X0 = tcp_pose_W(q)
+
+    def twist(X):  # the TCP's displacement from X0: translation, then rotation (axis times angle)
+        dR = X[:3, :3] @ X0[:3, :3].T
+        return np.concatenate([X[:3, 3] - X0[:3, 3], 0.5 * np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])])
+
+    J = np.empty((6, 6))
+    for i in range(6):
+        dq = np.zeros(6)
+        dq[i] = step_rad
+        J[:, i] = twist(tcp_pose_W(q + dq)) / step_rad
+    inverse = J.T @ np.linalg.inv(J @ J.T + damping**2 * np.eye(6))
+    target = np.concatenate([np.asarray(shift_W, float), np.zeros(3)])
+    dq = inverse @ target
+    return dq + inverse @ (target - twist(tcp_pose_W(q + dq)))
 
 
 @njit(cache=True)

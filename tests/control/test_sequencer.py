@@ -3,6 +3,8 @@ when the receiver takes the load; faults end safely with a stated reason."""
 
 from types import SimpleNamespace
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
@@ -11,6 +13,7 @@ from handover.control.sequencer import HandoverSequence, SequencerConfig, Sequen
 from handover.planning.ur5e_ik import tcp_position_W
 from handover.types import Failure, HandObservation, Hand, Imagination, IntentResult, MotionPlanResult, Stage, GraspSelection
 
+BEFORE_THE_PICK = (Stage.LISTENING, Stage.PERCEIVING, Stage.INTENT, Stage.IMAGINING, Stage.SELECTING, Stage.PLANNING)
 Q0 = np.zeros(6)
 Q1 = np.full(6, 0.2)
 
@@ -41,8 +44,10 @@ class Script:
         o = seq.out
         intent = IntentResult(task="Pass the hammer to the right hand of human" if self.intent_ok else "", object_id="hammer",
                               hand=Hand.RIGHT, confidence=0.9, clarify=None if self.intent_ok else "Which object?")
+        # The flange carries the tool (11.8 N; the sensor's tare, read before the pick) and,
+        # from the pick until the receiver takes it, the object (5.9 N).
         load = -11.8 - 5.9
-        if self.weight_taken_at is not None and t >= self.weight_taken_at:
+        if (self.weight_taken_at is not None and t >= self.weight_taken_at) or seq.status.stage in BEFORE_THE_PICK:
             load = -11.8
         return SequencerInputs(
             t=t, utterance_seq=1,
@@ -449,3 +454,104 @@ def test_the_sequencer_system_ramps_its_command_between_ticks():
     context.get_mutable_abstract_state(0).get_mutable_value().out.q_rate = None
     assert np.allclose(port.Eval(context), Q0)
 
+
+QH = np.array([0.3, -1.2, 1.5, -1.8, -1.57, 0.4])  # a handover configuration clear of the arm's singularities
+
+
+def _plan_to_a_bent_arm():
+    """As ``_plan``, the delivery ending at QH, with a withdrawal: out over 0.3 s, then home."""
+    plan = _plan()
+    plan.delivery = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([Q0, QH]))
+    plan.retreat = PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([QH, Q0]))
+    plan.X_WG_handover = plan.X_WG_handover.copy()
+    plan.X_WG_handover[:3, 3] = tcp_position_W(QH)
+    q_out = QH + np.array([0.0, 0.0, -0.05, 0.05, 0.0, 0.0])
+    plan.withdrawal = PiecewisePolynomial.FirstOrderHold([0.0, 0.3, 2.3], np.column_stack([QH, q_out, Q0]))
+    return plan
+
+
+class _TakerPressing(Script):
+    """Once the gripper begins to open, the object the receiver now holds presses on it with
+    ``force_W`` (a receiver lifting it into an open finger), and with ``retreat_force_W``
+    (the same unless given) until 0.2 s into the retreat."""
+
+    def __init__(self, force_W, retreat_force_W=None, **kw):
+        super().__init__(**kw)
+        self.force_W = np.asarray(force_W, float)
+        self.retreat_force_W = self.force_W if retreat_force_W is None else np.asarray(retreat_force_W, float)
+
+    def inputs(self, seq, t, q):
+        x = super().inputs(seq, t, q)
+        s = seq.status.stage
+        if s == Stage.RELEASING:
+            x.wrench = x.wrench + np.concatenate([self.force_W, np.zeros(3)])
+        elif s == Stage.RETREATING and t - seq.m.t_stage < 0.2:
+            x.wrench = x.wrench + np.concatenate([self.retreat_force_W, np.zeros(3)])
+        return x
+
+
+def _yield_run(force_W, retreat_force_W=None, cfg=None, plan=None):
+    """The TCP's shift from its planned retreat at each tick of the retreat, and the yield's
+    joint offset at every tick."""
+    seq = HandoverSequence(Q0, 0.039, 0.001, lambda _: 0.6, lambda _: 100.0, cfg or SequencerConfig())
+    plan = plan or _plan_to_a_bent_arm()
+    script = _TakerPressing(force_W, retreat_force_W, weight_taken_at=3.0, plan=plan)
+    t, q, shifts, offsets = 0.0, Q0.copy(), [], []
+    while t < 15.0 and not seq.status.finished:
+        out = seq.step(script.inputs(seq, t, q))
+        q = out.q_command.copy()
+        offsets.append(seq.m.yield_dq)
+        if seq.status.stage == Stage.RETREATING:
+            withdrawal = seq.m.plan.withdrawal
+            planned = withdrawal.value(min(t - seq.m.t_stage, withdrawal.end_time())).ravel()
+            shifts.append(tcp_position_W(q) - tcp_position_W(planned))
+        t = round(t + 0.01, 6)
+    return seq, np.array(shifts), np.array(offsets)
+
+
+def test_released_the_arm_yields_to_the_object_the_receiver_presses_on_it_and_ends_on_its_plan():
+    cfg = SequencerConfig()
+    seq, shifts, _ = _yield_run([0.0, 0.0, 20.0])  # lifted into the upper finger: across the approach (+x)
+    assert seq.status.stage == Stage.DONE and seq.status.released
+    # Up, as the object pressed, within the yield's bound, until the retreat leaves the hand.
+    first = shifts[0]
+    assert first[2] == pytest.approx(cfg.yield_max_offset_m, abs=2e-3) and np.linalg.norm(first[:2]) < 2e-3
+    # Along the retreat the same joint offset shifts the TCP a little differently.
+    assert np.max(np.linalg.norm(shifts, axis=1)) <= 1.2 * cfg.yield_max_offset_m
+    # Walked back once the retreat is away from the hand: home exactly, as planned.
+    assert np.linalg.norm(shifts[-1]) < 1e-9 and np.allclose(seq.out.q_command, Q0)
+
+
+def test_the_arm_does_not_follow_a_force_into_the_hand_the_object_s_weight_or_one_within_the_deadband():
+    # Along the approach (+x); down by the 0.6 kg object's weight and less (fingers still
+    # bearing it); under the 4 N deadband.
+    for force in ([15.0, 0.0, 0.0], [0.0, 0.0, -9.0], [0.0, 3.0, 0.0]):
+        seq, shifts, _ = _yield_run(force)
+        assert seq.status.stage == Stage.DONE
+        assert np.max(np.linalg.norm(shifts, axis=1)) < 1e-9
+
+
+def test_at_the_yield_s_bound_a_force_across_it_still_moves_the_arm_and_within_it():
+    cfg = SequencerConfig()
+    # Lifted to the bound as the gripper opens, then drawn sideways (-y) as the fingers slide off.
+    seq, shifts, _ = _yield_run([0.0, 0.0, 20.0], retreat_force_W=[0.0, -20.0, 0.0])
+    assert seq.status.stage == Stage.DONE
+    sideways = shifts[20]  # 0.2 s into the retreat
+    assert sideways[1] < -0.01 and np.linalg.norm(sideways) <= 1.2 * cfg.yield_max_offset_m
+
+
+def test_no_joint_yields_faster_than_its_rate_limit():
+    cfg = replace(SequencerConfig(), yield_max_joint_rate_rad_s=0.05)
+    seq, shifts, offsets = _yield_run([0.0, 0.0, 40.0], cfg=cfg)
+    assert seq.status.stage == Stage.DONE
+    assert np.max(np.abs(np.diff(offsets, axis=0))) <= cfg.yield_max_joint_rate_rad_s * 0.01 + 1e-12
+    assert 0.005 < np.max(np.linalg.norm(shifts, axis=1)) < cfg.yield_max_offset_m  # it yielded, slower
+
+
+def test_a_retreat_that_ends_near_the_release_still_walks_the_yield_back_and_finishes():
+    plan = _plan_to_a_bent_arm()
+    q_out = QH + np.array([0.0, 0.0, -0.01, 0.01, 0.0, 0.0])  # 1-2 cm out, inside the yield's zone
+    plan.withdrawal = PiecewisePolynomial.FirstOrderHold([0.0, 0.3], np.column_stack([QH, q_out]))
+    seq, shifts, _ = _yield_run([0.0, 0.0, 20.0], plan=plan)
+    assert seq.status.stage == Stage.DONE
+    assert np.linalg.norm(shifts[-1]) < 1e-9 and not np.any(seq.m.yield_dq)

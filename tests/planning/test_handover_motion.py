@@ -8,7 +8,7 @@ from pydrake.math import RotationMatrix
 from handover.diagrams.scenario import HOME_JOINT_POSITIONS_RAD
 from handover.grasping.matching import place_handover
 from handover.planning.handover_grasp import carry_tilt
-from handover.planning.handover_motion import FINGERS_SWAPPED, _towards_base, plan_handover_motion, wrist_turn_for_shorter_moves
+from handover.planning.handover_motion import FINGERS_SWAPPED, TAKE_LIFT_M, _towards_base, plan_handover_motion, wrist_turn_for_shorter_moves
 from handover.planning.trajectory import MotionLimits, PlanningError
 
 X_WO_TABLE = np.array([[1, 0, 0, 0.45], [0, 1, 0, -0.15], [0, 0, 1, 0], [0, 0, 0, 1.0]])
@@ -66,6 +66,14 @@ def test_after_the_release_the_fingers_slide_off_along_the_gripper_axis_then_go_
         assert np.allclose(X[:3, :3], X0[:3, :3], atol=0.02)  # about 1 degree: the IK tolerance
     out = X0[:3, 3] - arm.tcp_pose(w.value(end_out).ravel())[:3, 3]
     assert out @ X0[:3, 2] == pytest.approx(0.06, abs=1e-3)
+    # The way home keeps off the object where the person may have lifted it, as well as
+    # where it was handed over (a fingertip passing over it struck it there).
+    X_OG = sel.grasp.X_OG @ FINGERS_SWAPPED if plan.fingers_swapped else sel.grasp.X_OG
+    X_WO_lifted = plan.X_WG_handover @ np.linalg.inv(X_OG)
+    X_WO_lifted[2, 3] += TAKE_LIFT_M
+    by_lifted = ArmModel("inward", obstacles=((obj.sdf_path, X_WO_lifted),))
+    home = [w.value(t).ravel() for t in np.linspace(end_out, w.end_time(), 80)]
+    assert min(by_lifted.min_distance_m(q) for q in home) >= MotionLimits().check_clearance_m
     # From points short of the handover pose on the final approach (a hand that stops it
     # there): each starts at the delivery's joints at its time, slides the fingers off
     # along the gripper's axis, and ends home.

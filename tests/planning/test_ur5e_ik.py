@@ -114,3 +114,18 @@ def test_the_tcp_from_the_joints_alone_is_where_the_robot_model_puts_it(arm):
     rng = np.random.default_rng(3)
     for q in rng.uniform(-math.pi, math.pi, size=(10, 6)):
         assert np.allclose(tcp_position_W(q), arm.tcp_pose(q)[:3, 3], atol=1e-9)
+
+
+def test_a_joint_offset_for_a_tcp_shift_moves_the_tcp_by_it_and_keeps_its_orientation():
+    from handover.planning.ur5e_ik import joint_offset_for_tcp_shift, tcp_pose_W
+
+    q = np.array([0.3, -1.2, 1.5, -1.8, -1.57, 0.4])
+    for shift in ([0.02, 0.0, 0.0], [0.0, -0.03, 0.01], [0.0, 0.0, 0.04]):
+        X0, X = tcp_pose_W(q), tcp_pose_W(q + joint_offset_for_tcp_shift(q, shift))
+        assert np.allclose(X[:3, 3] - X0[:3, 3], shift, atol=3e-4)
+        assert np.allclose(X[:3, :3], X0[:3, :3], atol=1e-4)
+    # The arm stretched straight (a singular elbow): along the arm it cannot move, and the
+    # damped inverse gives a bounded offset, not a lurch.
+    stretched = np.array([0.0, -1.5707963, 0.0, -1.5707963, 0.0, 0.0])
+    dq = joint_offset_for_tcp_shift(stretched, [0.0, 0.0, 0.01], damping=0.03)
+    assert np.all(np.isfinite(dq)) and np.max(np.abs(dq)) < 0.5
