@@ -270,13 +270,14 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
 
 def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover, q_handover, q_home,
                                limits: MotionLimits, hand_center_W, distance_m: float,
-                               arm_by_lifted_object=None) -> list[Segment]:
+                               arm_by_lifted_object=None) -> tuple[list[Segment], ArmModel]:
     """After the release, the person holding the object where it was handed over: the
     fingers slide off it straight back along the gripper's own axis, the one line on which
     open fingers cannot catch it between them, then the arm goes home clear of the hand,
     the forearm and the object. The retreat instead runs the final approach backwards,
     which came in along the palm's normal: an open finger then swept sideways into the
-    object (a cup dragged 15 cm out of the receiver's grip at 20 N). Raises
+    object (a cup dragged 15 cm out of the receiver's grip at 20 N). Returns the two
+    segments and the robot model the way home was planned against; raises
     ``PlanningError`` where either part cannot be planned. ``arm_empty``: the robot with the
     hand and forearm as obstacles; ``arm_by_object`` (made when needed): with the object
     too, where it was handed over; ``arm_by_lifted_object`` (likewise, optional): with it
@@ -298,7 +299,7 @@ def withdrawal_from_the_object(arm_empty: ArmModel, arm_by_object, X_WG_handover
         except PlanningError as e:
             failures.append(e)
             continue
-        return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)]
+        return [limit_speed_near(arm_empty, seg, hand_center_W, limits) for seg in (out, home)], arm
     raise failures[-1]
 
 
@@ -512,8 +513,9 @@ def plan_handover_motion(
     arm_by_lifted_object = lambda: ArmModel(  # noqa: E731 (made only when a withdrawal is planned)
         mounting, obstacles=((object_model.sdf_path, X_WO_handover), (object_model.sdf_path, X_WO_lifted)), **common)
     try:
-        withdrawal_segments = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home, lim,
-                                                         hand_center_W, config.withdraw_distance_m, arm_by_lifted_object)
+        withdrawal_segments, arm_home = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home,
+                                                                   lim, hand_center_W, config.withdraw_distance_m,
+                                                                   arm_by_lifted_object)
         withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
     except PlanningError as e:  # the retreat serves instead
         withdrawal_failed = f"{e.segment}: {e.reason}"
@@ -522,8 +524,9 @@ def plan_handover_motion(
     approach_span = next(((a, b) for name, a, b in spans if name == FINAL_APPROACH_SEGMENT), None)
     if withdrawal_segments and approach_span is not None:
         slide_out, home_from_out = withdrawal_segments
+        # Across to the way home clear of what that way home keeps off (no other model made).
         early_withdrawals, early_moves = withdrawals_from_the_approach(
-            arm_empty, arm_by_object, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
+            arm_empty, lambda: arm_home, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
             home_from_out, lim, hand_center_W, config.withdraw_distance_m, config.early_withdrawal_steps_s)
     timings["early_withdrawals"] = time.perf_counter() - t0
 
