@@ -271,13 +271,17 @@ class HandoverSequence:
         self.status = replace(self.status, stage=stage, stage_times_s=times)
         self.m.t_stage = t
 
+    def _weight_n(self) -> float:
+        """The object's weight (N), from the mass the stage answers named it with."""
+        return GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
+
     def _external_force(self, force: np.ndarray, holding: bool) -> np.ndarray:
         """The flange force (3) less the tool's own load at rest (taken before the motion, as
         a force sensor is zeroed) and, while the gripper holds the object, its weight."""
         if self.m.wrench_tare is not None:
             force = force - self.m.wrench_tare
         if holding:
-            force = force - np.array([0.0, 0.0, -GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))])
+            force = force - np.array([0.0, 0.0, -self._weight_n()])
         return force
 
     def _force_limit_n(self, stage: Stage, q) -> float:
@@ -345,8 +349,7 @@ class HandoverSequence:
             f = f - max(float(f @ approach), 0.0) * approach  # not drawn on into the hand
             # Nor down by the object's weight: fingers still bearing some of it as they open
             # are not the taker moving it, and following them would lower it onto the hand.
-            weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
-            f = f + np.array([0.0, 0.0, min(max(-float(f[2]), 0.0), weight)])
+            f = f + np.array([0.0, 0.0, min(max(-float(f[2]), 0.0), self._weight_n())])
             excess = float(np.linalg.norm(f)) - cfg.yield_deadband_n
             if excess > 0.0 and dt > 0.0:
                 step = min(excess / cfg.yield_damping_n_s_m, cfg.yield_max_speed_m_s) * dt * f / np.linalg.norm(f)
@@ -533,7 +536,7 @@ class HandoverSequence:
             else:
                 if m.wrench_base is None:
                     m.wrench_base = np.mean(m.wrench_samples, axis=0) if m.wrench_samples else w
-                weight = GRAVITY_M_S2 * float(self._mass_of(self.status.object_id))
+                weight = self._weight_n()
                 threshold = max(self.cfg.grip_min_force_n, self.cfg.grip_load_share * weight)
                 # The receiver takes the load: the weight the flange carries drops (Fz,
                 # negative down, rises), or the person pulls the object away. A pull does not

@@ -235,7 +235,7 @@ def _slide_off(arm_empty: ArmModel, q: np.ndarray, X_WG: np.ndarray, limits: Mot
                          tcp_speed_m_s=FINAL_APPROACH_SPEED_SHARE * limits.near_hand_tcp_speed_m_s, min_distance_m=None)
 
 
-def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: PiecewisePolynomial, approach_span,
+def withdrawals_from_the_approach(arm_empty: ArmModel, arm_home: ArmModel, delivery: PiecewisePolynomial, approach_span,
                                   q_out: np.ndarray, home: Segment, limits: MotionLimits, hand_center_W,
                                   distance_m: float, steps_s) -> tuple[tuple[tuple[float, PiecewisePolynomial], ...], list[Segment]]:
     """``HandoverMotionPlan.early_withdrawals``: from the delivery's joints ``steps_s``
@@ -245,7 +245,8 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
     that stopped the approach short had the arm run the approach backwards instead, along
     the palm's normal, and the open fingers dragged the object out of its grip (a can at
     0.1 s short). Points from which either move cannot be made are left out. Returns
-    them, and the moves planned for them (the slides off and crossings)."""
+    them, and the moves planned for them (the slides off and crossings). ``arm_home``: the
+    robot model ``home`` was planned against; the crossings keep off the same."""
     start, end = approach_span
     out, moves = [], []
     for step in steps_s:
@@ -257,7 +258,7 @@ def withdrawals_from_the_approach(arm_empty: ArmModel, arm_by_object, delivery: 
             slide = _slide_off(arm_empty, q, arm_empty.tcp_pose(q), limits, distance_m)
         except PlanningError:
             continue
-        across = direct_transit(arm_by_object(), "return home", slide.trajectory.value(slide.trajectory.end_time()).ravel(),
+        across = direct_transit(arm_home, "return home", slide.trajectory.value(slide.trajectory.end_time()).ravel(),
                                 q_out, limits)
         if across is None:
             continue
@@ -524,9 +525,9 @@ def plan_handover_motion(
     approach_span = next(((a, b) for name, a, b in spans if name == FINAL_APPROACH_SEGMENT), None)
     if withdrawal_segments and approach_span is not None:
         slide_out, home_from_out = withdrawal_segments
-        # Across to the way home clear of what that way home keeps off (no other model made).
+        # Across to the way home clear of what that way home keeps off (its own model).
         early_withdrawals, early_moves = withdrawals_from_the_approach(
-            arm_empty, lambda: arm_home, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
+            arm_empty, arm_home, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
             home_from_out, lim, hand_center_W, config.withdraw_distance_m, config.early_withdrawal_steps_s)
     timings["early_withdrawals"] = time.perf_counter() - t0
 
