@@ -7,6 +7,7 @@ table", and "how close is the robot to the world" at a configuration.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import xml.etree.ElementTree as ET
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, ProximityProperties, Sphere
+from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, ProximityProperties, Role, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.planning import RobotDiagramBuilder
@@ -101,6 +102,31 @@ def planning_sdf_text(path: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+@functools.lru_cache(maxsize=64)
+def _collision_shapes_of(path: str) -> tuple[tuple[str, object, RigidTransform], ...]:
+    """(name, shape, X_BG) of each collision geometry of an object's (single-body) SDF."""
+    builder = RobotDiagramBuilder(time_step=0.0)
+    plant = builder.plant()
+    instance = make_parser(plant).AddModelsFromString(planning_sdf_text(path), "sdf")[0]
+    body = plant.get_body(plant.GetBodyIndices(instance)[0])
+    plant.Finalize()
+    inspector = builder.scene_graph().model_inspector()
+    return tuple((inspector.GetName(g), inspector.GetShape(g).Clone(), inspector.GetPoseInFrame(g))
+                 for g in plant.GetCollisionGeometriesForBody(body))
+
+
+def _register_in_world(plant, name: str, path, X_WM) -> list:
+    """An object's collision shapes fixed in the world at X_WM, registered on the world body
+    itself, as the table and the hand's spheres are: SceneGraph never measures fixed
+    geometry against fixed geometry, where shapes on a body welded to the world are
+    measured against every sphere round them and then filtered out (an object at the
+    hand among 300 spheres: ten times the cost of each distance query). Their ids."""
+    X_WM = RigidTransform(np.asarray(X_WM, float))
+    return [plant.RegisterCollisionGeometry(plant.world_body(), X_WM @ X_BG, shape.Clone(), f"{name}/{shape_name}",
+                                            ProximityProperties())
+            for shape_name, shape, X_BG in _collision_shapes_of(str(path))]
+
+
 class ArmModel:
     """UR5e with a 2FG7 on a table whose top is the world plane z = 0."""
 
@@ -113,13 +139,20 @@ class ArmModel:
         sphere_obstacles_W: np.ndarray | None = None,
         capsule_obstacles_W: tuple[tuple[np.ndarray, np.ndarray, float], ...] = (),
         attached_object: tuple[str, np.ndarray] | None = None,
+        switchable_obstacles: tuple[tuple[str, str, np.ndarray], ...] = (),
     ):
-        """`obstacles`: (SDF or URDF path, X_W_model) pairs welded into the world, e.g. the
-        object still lying on the table, which the arm must not sweep through.
+        """`obstacles`: (SDF path, X_W_model) pairs fixed in the world, e.g. the object
+        still lying on the table, which the arm must not sweep through.
         `sphere_obstacles_W` (N, 4): centres and radii, e.g. the receiving hand's surface;
         `capsule_obstacles_W`: (end A, end B, radius), e.g. the receiver's forearm;
         `attached_object`: (SDF path, X_GO), an object held at the TCP: it moves with the
-        gripper and must clear the world too (its contact with the fingers is filtered)."""
+        gripper and must clear the world too (its contact with the fingers is filtered).
+        `switchable_obstacles`: (name, SDF path, X_W_model) objects in the world only in a
+        ``view`` that names them. This model's own context has none of them; each view is
+        the same plant with its own context, so one model serves the robot in several
+        worlds (the object on the table, handed over, lifted by the receiver) where
+        building one each costs tens of milliseconds, most of it registering the hand's
+        obstacle spheres."""
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = make_parser(plant)
@@ -138,10 +171,12 @@ class ArmModel:
             X = RigidTransform(RotationMatrix.MakeFromOneVector(b - a, 2), (a + b) / 2)
             plant.RegisterCollisionGeometry(world, X, Capsule(r, float(np.linalg.norm(b - a))), f"capsule_obstacle_{k}", ProximityProperties())
         for k, (path, X_WM) in enumerate(obstacles):
-            instance = parser.AddModelsFromString(planning_sdf_text(str(path)), "sdf")[0]
-            plant.RenameModelInstance(instance, f"obstacle_{k}")
-            body = plant.get_body(plant.GetBodyIndices(instance)[0])  # the model's (single) base body
-            plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(np.asarray(X_WM)))
+            _register_in_world(plant, f"obstacle_{k}", path, X_WM)
+        switchable: dict[str, list] = {}
+        for name, path, X_WM in switchable_obstacles:
+            if name in switchable:
+                raise ValueError(f"two switchable obstacles are both named {name!r}")
+            switchable[name] = _register_in_world(plant, f"switchable_{name}", path, X_WM)
         held_body = None
         if attached_object is not None:
             path, X_GO = attached_object
@@ -150,21 +185,23 @@ class ArmModel:
             held_body = plant.get_body(plant.GetBodyIndices(instance)[0])
             plant.WeldFrames(plant.GetFrameByName("tcp", self.gripper), held_body.body_frame(), RigidTransform(np.asarray(X_GO)))
         plant.Finalize()
-        self._filter_neighbouring_links(plant, builder.scene_graph())
+        scene_graph = builder.scene_graph()
+        self._filter_neighbouring_links(plant, scene_graph)
         if held_body is not None:
             gripper_geometries = instance_collision_geometries(plant, self.gripper)
-            builder.scene_graph().collision_filter_manager().Apply(
+            scene_graph.collision_filter_manager().Apply(
                 CollisionFilterDeclaration().ExcludeBetween(
                     GeometrySet(gripper_geometries), GeometrySet(plant.GetCollisionGeometriesForBody(held_body))))
+        self._scene_graph = scene_graph
+        self._switchable = switchable
         self.plant = plant
-        self._robot_shapes = self._collision_shapes(plant, builder.scene_graph())
+        self._robot_shapes = self._collision_shapes(plant, scene_graph)
         self._branches: dict[bytes, int | None] = {}
         # Box half-extents, or (radius, half-length, unused) of a cylinder, per shape.
         self._shape_dims = np.array([np.resize(dims, 3) for _, _, dims in self._robot_shapes])
         self._shape_is_box = np.array([kind == "box" for _, kind, _ in self._robot_shapes])
         self.diagram = builder.Build()
-        self.context = self.diagram.CreateDefaultContext()
-        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self._new_context(())
         self.tcp_frame = plant.GetFrameByName("tcp", self.gripper)
         self.tool0_frame = plant.GetFrameByName("tool0", self.arm)
         self.num_arm_positions = 6
@@ -176,6 +213,29 @@ class ArmModel:
         self.plant.SetPositions(self.plant_context, self.full_q(np.zeros(6)))
         X_W_tool0 = self.tool0_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
         self._X_tcp_tool0 = np.linalg.inv(self.tcp_pose(np.zeros(6))) @ X_W_tool0
+
+    def _new_context(self, active: tuple[str, ...]) -> None:
+        """A context of its own in which only the ``active`` switchable obstacles collide."""
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.active_obstacles = tuple(active)
+        inactive = [g for name, geometries in self._switchable.items() if name not in active for g in geometries]
+        if inactive:
+            scene_graph_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
+            everything = self._scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity)
+            self._scene_graph.collision_filter_manager(scene_graph_context).Apply(
+                CollisionFilterDeclaration().ExcludeBetween(GeometrySet(inactive), GeometrySet(everything)))
+
+    def view(self, *active: str) -> "ArmModel":
+        """This model in a world with only the named switchable obstacles (see ``__init__``):
+        the same plant, with its own context."""
+        unknown = [name for name in active if name not in self._switchable]
+        if unknown:
+            raise ValueError(f"no switchable obstacle named {', '.join(map(repr, unknown))}; this model has "
+                             f"{', '.join(map(repr, self._switchable)) or 'none'}")
+        view = copy.copy(self)
+        view._new_context(tuple(active))
+        return view
 
     def _collision_shapes(self, plant, scene_graph) -> list[tuple]:
         """(geometry id, "box" half-extents | "cylinder" (radius, half-length)) of the

@@ -78,6 +78,9 @@ FINAL_APPROACH_SPEED_SHARE = 0.96
 # keeps off the object raised by this much too.
 TAKE_LIFT_M = 0.03
 
+# The planning model's switchable obstacles (ArmModel.view): the object in each place.
+ON_THE_TABLE, HANDED_OVER, LIFTED_BY_THE_RECEIVER = "on the table", "handed over", "lifted by the receiver"
+
 # The trajectories a handover plans, in order (keys of HandoverMotionPlan.planning_s).
 TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "carry", "return_home", "withdrawal",
                 "early_withdrawals")
@@ -334,8 +337,9 @@ def plan_handover_motion(
     object, wrist 3 half a turn round. ``shared_models``: a dict kept across calls with the
     same ``mounting``, ``object_model``, ``X_WO_table``, table, ``hand_vertices_W`` and
     ``forearm_W`` (``plan_over_grasps``' fallbacks), for what is built from those alone:
-    the hand's obstacle spheres, and two robot models (each costs tens of milliseconds with
-    the spheres); "models" in ``planning_s`` then counts only the first call's."""
+    the hand's obstacle spheres, and the model the empty gripper's worlds are views of
+    (for each place the object is handed over in). "models" in ``planning_s``: building
+    the robot models (that one where not reused, and the one carrying the object)."""
     t_all = time.perf_counter()
     lim = config.limits
     models = {} if shared_models is None else shared_models
@@ -344,16 +348,28 @@ def plan_handover_motion(
                                 **hand_obstacles(hand_vertices_W, forearm_W))
     common = models["common"]
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
-    # The world as the robot meets it: the object on the table; then carrying it.
-    if "free" not in models:
-        models["free"] = ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_table),), **common)
-        models["empty"] = ArmModel(mounting, **common)
-    arm_free, arm_empty = models["free"], models["empty"]
-    timings["models"] = time.perf_counter() - t0
-
     X_OG = np.asarray(X_OG, float)
     X_WG_handover = np.asarray(X_WG_handover, float)
+    # Where the object is handed over (the same whichever way round the fingers hold it),
+    # and where the receiver lifts it to as they take it.
+    X_WO_handover = X_WG_handover @ np.linalg.inv(X_OG)
+    X_WO_lifted = X_WO_handover.copy()
+    X_WO_lifted[2, 3] += TAKE_LIFT_M
+    t0 = time.perf_counter()
+    # One robot model for every world the handover passes through with the gripper empty
+    # (each a view of it): the object on the table, handed over, and lifted by the
+    # receiver. (Carrying it is a model of its own, below.)
+    # A fallback grasp handing the object over in the same place reuses it.
+    key = ("robot", np.round(X_WO_handover, 9).tobytes())
+    if key not in models:
+        sdf = object_model.sdf_path
+        models[key] = ArmModel(mounting, switchable_obstacles=(
+            (ON_THE_TABLE, sdf, X_WO_table), (HANDED_OVER, sdf, X_WO_handover), (LIFTED_BY_THE_RECEIVER, sdf, X_WO_lifted)),
+            **common)
+    robot = models[key]
+    arm_free, arm_empty = robot.view(ON_THE_TABLE), robot  # (the model's own context has none of them)
+    timings["models"] = time.perf_counter() - t0
+
     X_WG_grasp = X_WO_table @ X_OG
     X_pre = backed_off(X_WG_grasp, config.pregrasp_distance_m)
 
@@ -422,7 +438,6 @@ def plan_handover_motion(
     # where the robot and the carried object clear everything (IK seeded from the handover
     # solution, so the same arm branch), and from which the straight final approach works.
     t0 = time.perf_counter()
-    X_WO_handover = np.asarray(X_WG_handover, float) @ np.linalg.inv(X_OG)
     options = _approach_options(object_model, X_WO_handover, X_WG_handover, hand_vertices_W, palm_normal_W, forearm_W,
                                 config)
     r, final, tried = None, None, []
@@ -507,12 +522,9 @@ def plan_handover_motion(
     t0 = time.perf_counter()
     withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
     early_withdrawals, early_moves = (), []
-    # The robot with the object where it was handed over: made once, when first needed.
-    arm_by_object = functools.cache(lambda: ArmModel(mounting, obstacles=((object_model.sdf_path, X_WO_handover),), **common))
-    X_WO_lifted = X_WO_handover.copy()
-    X_WO_lifted[2, 3] += TAKE_LIFT_M
-    arm_by_lifted_object = lambda: ArmModel(  # noqa: E731 (made only when a withdrawal is planned)
-        mounting, obstacles=((object_model.sdf_path, X_WO_handover), (object_model.sdf_path, X_WO_lifted)), **common)
+    # The robot with the object where it was handed over (and as lifted): made when needed.
+    arm_by_object = functools.cache(lambda: robot.view(HANDED_OVER))
+    arm_by_lifted_object = lambda: robot.view(HANDED_OVER, LIFTED_BY_THE_RECEIVER)  # noqa: E731
     try:
         withdrawal_segments, arm_home = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home,
                                                                    lim, hand_center_W, config.withdraw_distance_m,

@@ -279,3 +279,66 @@ def test_when_the_optimiser_fails_the_straight_paths_through_a_clear_waypoint_ar
     with pytest.raises(PlanningError, match="the straight paths through a waypoint are blocked"):
         plan_transit(arm, "carry to the person", HOME, q_goal, limits, via_candidates=(None, HOME + np.array([0, 0, 0, 0, 0, 0.0])))
     assert via_transit(arm, "carry", HOME, q_via, q_goal, limits) is not None
+
+
+def test_a_view_of_the_planning_model_meets_only_the_obstacles_it_names():
+    """One model, one context per world: each view measures what a model built with just
+    those obstacles measures, and inverse kinematics sees only those."""
+    from handover.objects import load_object
+
+    obj = load_object("bowl")
+    X_table, X_raised = np.eye(4), np.eye(4)
+    X_table[:3, 3] = (0.45, -0.1, 0.0)
+    X_raised[:3, 3] = (0.45, -0.1, 0.3)
+    robot = ArmModel("inward", switchable_obstacles=(("on the table", obj.sdf_path, X_table),
+                                                     ("raised", obj.sdf_path, X_raised)))
+    views = (robot.view("on the table"), robot.view(), robot.view("on the table", "raised"))
+    built = (ArmModel("inward", obstacles=((obj.sdf_path, X_table),)), ArmModel("inward"),
+             ArmModel("inward", obstacles=((obj.sdf_path, X_table), (obj.sdf_path, X_raised))))
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        q = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-2.2, -0.8), rng.uniform(0.5, 2.2), -1.6, -1.57, 0.0])
+        for view, model in zip(views, built):
+            assert view.clearances_m(q) == pytest.approx(model.clearances_m(q), abs=1e-12)
+    # The closed fingers at the bowl's centre: inside it on the table, clear without it.
+    X_WG = np.diag([1.0, -1.0, -1.0, 1.0])
+    X_WG[:3, 3] = (0.45, -0.1, 0.03)
+    seed = np.array([-0.4, -1.2, 1.8, -2.2, -1.57, 0.0])
+    assert not views[0].solve_ik(X_WG, seed, min_distance_m=0.005).success
+    assert views[1].solve_ik(X_WG, seed, min_distance_m=0.005).success
+    assert robot.active_obstacles == () and views[2].active_obstacles == ("on the table", "raised")
+    with pytest.raises(ValueError, match="no switchable obstacle named 'lifted'.*'on the table', 'raised'"):
+        robot.view("lifted")
+
+
+def test_an_obstacle_fixed_in_the_world_has_the_shapes_and_poses_of_its_model_welded_there():
+    """Obstacles are registered on the world body (cheaper to measure against): each shape
+    where Drake puts it when the object's model is parsed and welded at the same pose."""
+    from pydrake.geometry import Role
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from pydrake.planning import RobotDiagramBuilder
+
+    from handover.objects import load_object
+    from handover.paths import make_parser
+
+    for object_id in ("bottle", "hammer"):  # ellipsoids and cylinders; boxes and capsules
+        obj = load_object(object_id)
+        X_WO = RigidTransform(RollPitchYaw(0.3, -0.2, 1.1), [0.4, -0.2, 0.1]).GetAsMatrix4()
+        arm = ArmModel("inward", obstacles=((obj.sdf_path, X_WO),))
+        builder = RobotDiagramBuilder(time_step=0.0)
+        plant = builder.plant()
+        body = plant.get_body(plant.GetBodyIndices(make_parser(plant).AddModels(str(obj.sdf_path))[0])[0])
+        plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform(X_WO))
+        plant.Finalize()
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        query = plant.get_geometry_query_input_port().Eval(plant.GetMyContextFromRoot(context))
+        welded = sorted(((type(query.inspector().GetShape(g)).__name__, query.GetPoseInWorld(g).GetAsMatrix4())
+                         for g in plant.GetCollisionGeometriesForBody(body)), key=lambda item: tuple(item[1][:3, 3]))
+        inspector = arm.plant.get_geometry_query_input_port().Eval(arm.plant_context).inspector()
+        fixed = sorted(((type(inspector.GetShape(g)).__name__, inspector.GetPoseInFrame(g).GetAsMatrix4())
+                        for g in inspector.GetAllGeometryIds(Role.kProximity) if inspector.GetName(g).startswith("obstacle_0/")),
+                       key=lambda item: tuple(item[1][:3, 3]))
+        assert [kind for kind, _ in fixed] == [kind for kind, _ in welded] and len(welded) >= 3
+        for (_, X_fixed), (_, X_welded) in zip(fixed, welded):
+            np.testing.assert_allclose(X_fixed, X_welded, atol=1e-12)
