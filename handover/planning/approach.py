@@ -119,6 +119,7 @@ def rank_approaches(
     *,
     distances_m: tuple[float, ...] = (0.08, 0.12, 0.16),
     max_contact_m: float = 0.05,
+    long_contact_m: float = 0.10,
     path_clearance_m: float = 0.008,
     start_clearance_m: float = 0.02,
     directions: int = 48,
@@ -130,7 +131,11 @@ def rank_approaches(
     pose, world) against the hand points. Along each line the object's *contact run* is how
     far out from the handover pose it stays within ``path_clearance_m`` of the hand (the
     stretch over which it slides past the fingers into the grasp); lines with a run over
-    ``max_contact_m`` are dropped, the rest ranked by the palm's normal, the gripper's own
+    ``max_contact_m`` are dropped (or, where no line runs that short, as into a hand
+    cupped deep round a bowl, those with a run up to ``long_contact_m`` along which the
+    object comes no closer to the hand than at the handover pose, less a millimetre, and
+    never into it, are kept), the rest
+    ranked by the palm's normal, the gripper's own
     axis backwards (``gripper_back_W``, the classic back-off, always a candidate) and a short
     run. Each starts at the shortest of ``distances_m`` that is ``start_clearance_m`` clear.
     ``forearm_W`` (end A, end B, radius), when known: the object keeps
@@ -149,7 +154,7 @@ def rank_approaches(
     # Each object point's distance to the hand where it lies, to leave out of each search
     # the points that cannot come near the hand (``sweep_clearance``).
     start_distance, _ = tree.query(object_points_W, distance_upper_bound=offsets[-1] + up_to)
-    options = []
+    options, long_runs = [], []
     for u in candidates:
         clearance = _LazySweep(tree, object_points_W, u, offsets, up_to, start_distance)
         for distance in sorted(distances_m):
@@ -158,9 +163,14 @@ def rank_approaches(
             if clearance.at(top) < start_clearance_m:
                 continue
             run = clearance.last_below(top, path_clearance_m)
-            if run <= max_contact_m and (forearm_W is None or capsule_clearance(
+            # A longer run past the fingers only where the object comes no more than a
+            # millimetre closer to the hand than it is where it is handed over, and never
+            # into it: it slides in past them, untouched.
+            passes = run <= max_contact_m or (run <= long_contact_m and min(clearance.at(k) for k in range(1, top + 1)) >=
+                                              max(min(clearance.at(0), path_clearance_m) - 0.001, 0.0))
+            if passes and (forearm_W is None or capsule_clearance(
                     object_points_W[None] + on_path[:, None, None] * u, forearm_W).min() >= forearm_clearance_m):
                 preference = float(u @ palm + 0.25 * (u @ back) - run / max_contact_m)
-                options.append(ApproachOption(u, float(distance), run, preference))
+                (options if run <= max_contact_m else long_runs).append(ApproachOption(u, float(distance), run, preference))
             break
-    return sorted(options, key=lambda o: -o.preference)
+    return sorted(options or long_runs, key=lambda o: -o.preference)

@@ -48,6 +48,27 @@ def test_a_closed_hand_around_the_object_has_no_way_in():
     assert rank_approaches(OBJECT, np.vstack(shell), PALM_NORMAL, gripper_back_W=np.array([1.0, 0.0, 0.0])) == []
 
 
+def _cupped_hand(wall_height_m: float) -> np.ndarray:
+    """The palm with four walls 1 cm thick round the object, 6 mm off its sides: fingers
+    curled up round a bowl."""
+    z = np.linspace(0.0, wall_height_m, int(round(wall_height_m / 0.005)) + 1)
+    span = np.linspace(-0.036, 0.036, 15)
+    walls = [_grid([x], span, z) for x in (-0.036, -0.026, 0.026, 0.036)]
+    walls += [_grid(span, [y], z) for y in (-0.036, -0.026, 0.026, 0.036)]
+    return np.vstack([PALM, *walls])
+
+
+def test_an_object_deep_in_a_cupped_hand_comes_straight_down_past_the_fingers_untouched():
+    back = np.array([1.0, 0.0, 0.0])
+    options = rank_approaches(OBJECT, _cupped_hand(0.07), PALM_NORMAL, gripper_back_W=back)
+    # No line runs under 5 cm near the fingers; straight down the palm's normal runs 7 cm
+    # past them, never closer than where it ends, and is kept.
+    assert options and all(o.contact_run_m > 0.05 for o in options)
+    assert options[0].direction_W @ PALM_NORMAL > 0.95 and options[0].contact_run_m <= 0.075
+    # Fingers twice as tall: no way in short of 10 cm past them.
+    assert rank_approaches(OBJECT, _cupped_hand(0.14), PALM_NORMAL, gripper_back_W=back) == []
+
+
 def test_no_line_runs_the_object_over_the_forearm():
     # A forearm lying 4 cm above the object along x blocks the lines straight up the palm's
     # normal; the lines kept all keep the object 1 cm off it.
