@@ -134,8 +134,7 @@ def rank_approaches(
     ``max_contact_m`` are dropped (or, where no line runs that short, as into a hand
     cupped deep round a bowl, those with a run up to ``long_contact_m`` along which the
     object comes no closer to the hand than at the handover pose, less a millimetre, and
-    never into it, are kept), the rest
-    ranked by the palm's normal, the gripper's own
+    never into it, are kept), the rest ranked by the palm's normal, the gripper's own
     axis backwards (``gripper_back_W``, the classic back-off, always a candidate) and a short
     run. Each starts at the shortest of ``distances_m`` that is ``start_clearance_m`` clear.
     ``forearm_W`` (end A, end B, radius), when known: the object keeps
@@ -166,11 +165,12 @@ def rank_approaches(
             # A longer run past the fingers only where the object comes no more than a
             # millimetre closer to the hand than it is where it is handed over, and never
             # into it: it slides in past them, untouched.
-            passes = run <= max_contact_m or (run <= long_contact_m and min(clearance.at(k) for k in range(1, top + 1)) >=
-                                              max(min(clearance.at(0), path_clearance_m) - 0.001, 0.0))
+            short = run <= max_contact_m
+            passes = short or (run <= long_contact_m and min(clearance.at(k) for k in range(1, top + 1)) >=
+                               max(min(clearance.at(0), path_clearance_m) - 0.001, 0.0))
             if passes and (forearm_W is None or capsule_clearance(
                     object_points_W[None] + on_path[:, None, None] * u, forearm_W).min() >= forearm_clearance_m):
                 preference = float(u @ palm + 0.25 * (u @ back) - run / max_contact_m)
-                (options if run <= max_contact_m else long_runs).append(ApproachOption(u, float(distance), run, preference))
+                (options if short else long_runs).append(ApproachOption(u, float(distance), run, preference))
             break
     return sorted(options or long_runs, key=lambda o: -o.preference)

@@ -359,15 +359,17 @@ def plan_handover_motion(
     # One robot model for every world the handover passes through with the gripper empty
     # (each a view of it): the object on the table, handed over, and lifted by the
     # receiver. (Carrying it is a model of its own, below.)
-    # A fallback grasp handing the object over in the same place reuses it.
+    # A fallback grasp handing the object over in the same place reuses it, and the view
+    # of the object on the table.
     key = ("robot", np.round(X_WO_handover, 9).tobytes())
     if key not in models:
         sdf = object_model.sdf_path
-        models[key] = ArmModel(mounting, switchable_obstacles=(
+        robot = ArmModel(mounting, switchable_obstacles=(
             (ON_THE_TABLE, sdf, X_WO_table), (HANDED_OVER, sdf, X_WO_handover), (LIFTED_BY_THE_RECEIVER, sdf, X_WO_lifted)),
             **common)
-    robot = models[key]
-    arm_free, arm_empty = robot.view(ON_THE_TABLE), robot  # (the model's own context has none of them)
+        models[key] = robot, robot.view(ON_THE_TABLE)
+    robot, arm_free = models[key]
+    arm_empty = robot  # (the model's own context has none of the switchable obstacles)
     timings["models"] = time.perf_counter() - t0
 
     X_WG_grasp = X_WO_table @ X_OG
