@@ -200,6 +200,7 @@ class ArmModel:
         # Box half-extents, or (radius, half-length, unused) of a cylinder, per shape.
         self._shape_dims = np.array([np.resize(dims, 3) for _, _, dims in self._robot_shapes])
         self._shape_is_box = np.array([kind == "box" for _, kind, _ in self._robot_shapes])
+        self._num_arm_shapes = len(instance_collision_geometries(plant, self.arm))  # (the gripper's follow)
         self.diagram = builder.Build()
         self._new_context(())
         self.tcp_frame = plant.GetFrameByName("tcp", self.gripper)
@@ -259,6 +260,23 @@ class ArmModel:
             return np.inf
         self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         return self._distance_to_spheres(self.plant.get_geometry_query_input_port().Eval(self.plant_context), spheres_W)
+
+    def arm_distance_to_points_m(self, q_arm: np.ndarray, points_W: np.ndarray) -> float:
+        """Smallest signed distance from the arm's links (the gripper left out: it holds
+        what the points may be of) at q to points (N, 3), in closed form."""
+        points = np.asarray(points_W, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise ValueError(f"points_W must be an (N, 3) array, got shape {points.shape}")
+        if not len(points):
+            return np.inf
+        self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
+        query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
+        n = self._num_arm_shapes
+        poses = [query.GetPoseInWorld(gid) for gid, _, _ in self._robot_shapes[:n]]
+        R = np.stack([X.rotation().matrix() for X in poses])
+        t = np.stack([X.translation() for X in poses])
+        spheres = np.ascontiguousarray(np.column_stack([points, np.zeros(len(points))]))
+        return float(_shapes_to_spheres_min_distance(R, t, self._shape_dims[:n], self._shape_is_box[:n], spheres))
 
     def _clears(self, q_arm: np.ndarray, margin_m: float, spheres_W: np.ndarray | None) -> bool:
         """Whether q keeps ``margin_m`` from the spheres and from the table and the robot

@@ -39,6 +39,11 @@ from handover.pointsets import farthest_point_cover
 # clear of where they held the object.
 WITHDRAW_DISTANCE_M = 0.06
 MIN_OBJECT_HEIGHT_M = 0.02  # the handed-over object stays this far above the table
+# The arm's links (the gripper aside) keep this far from the object where it is handed
+# over: the receiver's hand moves it as it meets and takes it (MEET_PRESS_M past the touch,
+# then lifting and drawing it), and an arm lying a centimetre off it (the planner's own
+# margin) was pressed on by it, and knocked it out of the hand as it withdrew.
+HANDOVER_ARM_CLEARANCE_M = 0.03
 MIN_PATCH_RADIUS_M = 0.006  # below this the pads hold an edge, not a face
 MIN_TORQUE_MARGIN = 3.0  # twice what a slow table pick needs: the carry accelerates the object
 MIN_CARRY_TORQUE_MARGIN = 1.5  # along the carry, with the patch radius capped (pick.CARRY_PATCH_RADIUS_CAP_M)
@@ -406,6 +411,8 @@ def select_handover_grasp(
         # (the lowest point of a mesh under a rigid motion is one of its hull's vertices).
         H = matching_transform(imagined.frame_O, real_hand)
         lowest = float((_hull_vertices_O(object_model) @ H[:3, :3].T + H[:3, 3])[:, 2].min())
+        # Its surface there (sampled: the hull's vertices lie only on its rims and corners).
+        object_surface_W = cache(lambda: _surface_points_O(object_model, num_points, seed) @ H[:3, :3].T + H[:3, 3])
         on_forearm = forearm_W is not None and capsule_clearance(
             object_model.mesh_vertices_O() @ H[:3, :3].T + H[:3, 3], (*forearm_W, FOREARM_RADIUS_M)) < FOREARM_OBJECT_CLEARANCE_M
 
@@ -436,6 +443,8 @@ def select_handover_grasp(
                                             extra_spheres_W=obstacles)
             if not handover.success:
                 return False, "no collision-free IK at the handover pose", {}
+            if arm.arm_distance_to_points_m(handover.q, object_surface_W()) < HANDOVER_ARM_CLEARANCE_M:
+                return False, "the arm would lie against the object where the receiver takes it", {}
             X_pick = X_WO_table @ g.X_OG
             key = (X_pick.tobytes(), q_seed.tobytes())
             if key not in reach.pick_ik:

@@ -168,3 +168,27 @@ def test_a_grasp_the_receivers_closing_fingers_would_meet_is_refused():
     else:
         assert aware.failure == Failure.GRASP_NEAR_HAND, aware.reason
         assert "close onto the gripper" in aware.reason and "(safe)" in aware.reason
+
+
+def test_a_handover_pose_with_the_arm_against_the_object_is_passed_over(monkeypatch):
+    # Where the receiver takes the object, the arm's links keep clear of it (the hand
+    # moves it as it meets and takes it). Demanding more clearance than any pose of the
+    # arm leaves, every grasp is refused for that reason; the default leaves a grasp whose
+    # arm keeps it.
+    from handover.grasping.matching import matching_transform
+    from handover.planning import handover_grasp
+    from handover.planning.handover_grasp import HANDOVER_ARM_CLEARANCE_M, reach_check, select_handover_grasp
+
+    obj, X_WO, real, imagined = _can_on_the_table_and_a_right_hand()
+    forearm = (real.pose.translation_m + real.forearm_axis_W * 0.04, real.elbow_W_m)
+    kwargs = dict(real_hand_vertices_W=real.vertices_W_m, forearm_W=forearm, seed=34, avoid_usage_region=False)
+    chosen = select_handover_grasp(obj, imagined, real.frame, FingerMounting.OUTWARD, X_WO, **kwargs).selection
+    assert chosen.feasible, chosen.reason
+    H = matching_transform(imagined.frame_O, real.frame)
+    surface_W = np.asarray(obj.sample_point_cloud(1024, 34).points_O_m) @ H[:3, :3].T + H[:3, 3]
+    arm = reach_check(FingerMounting.OUTWARD, real.vertices_W_m, forearm).arm
+    assert arm.arm_distance_to_points_m(chosen.q_handover_rad, surface_W) >= HANDOVER_ARM_CLEARANCE_M
+    monkeypatch.setattr(handover_grasp, "HANDOVER_ARM_CLEARANCE_M", 1.0)
+    refused = select_handover_grasp(obj, imagined, real.frame, FingerMounting.OUTWARD, X_WO, **kwargs).selection
+    assert not refused.feasible
+    assert "the arm would lie against the object where the receiver takes it" in str(refused.rejected)

@@ -132,6 +132,24 @@ def test_wrist_1_folding_onto_the_gripper_is_measured():
     assert arm.fold_clearance_m(q_home) > arm.fold_clearance_m(folded)
 
 
+def test_the_arms_distance_to_points_leaves_out_the_gripper_that_holds_them():
+    # The handover check measures the arm's links to the handed-over object's surface:
+    # a point on the forearm's axis is inside it; a point between the gripper's fingers,
+    # where the object is held, is not measured against the gripper.
+    arm = ArmModel("inward")
+    arm.plant.SetPositions(arm.plant_context, arm.full_q(HOME))
+    p_forearm = arm.plant.GetBodyByName("forearm_link").EvalPoseInWorld(arm.plant_context).translation()
+    p_tcp = arm.tcp_pose(HOME)[:3, 3]
+    assert arm.arm_distance_to_points_m(HOME, p_forearm[None]) < 0.0
+    between_fingers = arm.arm_distance_to_points_m(HOME, p_tcp[None])
+    assert between_fingers > 0.05  # the wrist is farther off than that
+    assert arm.distance_to_spheres_m(HOME, np.array([[*p_tcp, 0.0]])) < between_fingers  # (the whole robot's, nearer)
+    assert arm.arm_distance_to_points_m(HOME, np.vstack([p_tcp, p_forearm])) < 0.0  # the nearest of them
+    assert arm.arm_distance_to_points_m(HOME, np.zeros((0, 3))) == np.inf
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        arm.arm_distance_to_points_m(HOME, np.zeros(3))
+
+
 def test_a_tilt_limit_keeps_the_carry_in_the_orientations_the_grip_holds(world):
     # From the tool pointing down to one turned 60 degrees about its x axis: unconstrained,
     # the transit tips the TCP's x axis 0.17 out of level on the way; with a limit of
