@@ -271,12 +271,8 @@ class ArmModel:
             return np.inf
         self.plant.SetPositions(self.plant_context, self.full_q(q_arm))
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
-        n = self._num_arm_shapes
-        poses = [query.GetPoseInWorld(gid) for gid, _, _ in self._robot_shapes[:n]]
-        R = np.stack([X.rotation().matrix() for X in poses])
-        t = np.stack([X.translation() for X in poses])
-        spheres = np.ascontiguousarray(np.column_stack([points, np.zeros(len(points))]))
-        return float(_shapes_to_spheres_min_distance(R, t, self._shape_dims[:n], self._shape_is_box[:n], spheres))
+        return self._distance_to_spheres(query, np.column_stack([points, np.zeros(len(points))]),
+                                         num_shapes=self._num_arm_shapes)
 
     def _clears(self, q_arm: np.ndarray, margin_m: float, spheres_W: np.ndarray | None) -> bool:
         """Whether q keeps ``margin_m`` from the spheres and from the table and the robot
@@ -285,13 +281,16 @@ class ArmModel:
         query = self.plant.get_geometry_query_input_port().Eval(self.plant_context)
         return self._distance_to_spheres(query, spheres_W) >= margin_m and self._min_distance(query) >= margin_m
 
-    def _distance_to_spheres(self, query, spheres_W: np.ndarray) -> float:
+    def _distance_to_spheres(self, query, spheres_W: np.ndarray, num_shapes: int | None = None) -> float:
+        """The robot's shapes (the first ``num_shapes`` of them: the arm's come first, then
+        the gripper's; None: all) against spheres (N, 4)."""
         if spheres_W is None or not len(spheres_W):
             return np.inf
-        poses = [query.GetPoseInWorld(gid) for gid, _, _ in self._robot_shapes]
+        shapes = slice(None) if num_shapes is None else slice(0, num_shapes)
+        poses = [query.GetPoseInWorld(gid) for gid, _, _ in self._robot_shapes[shapes]]
         R = np.stack([X.rotation().matrix() for X in poses])  # (S, 3, 3)
         t = np.stack([X.translation() for X in poses])
-        return float(_shapes_to_spheres_min_distance(R, t, self._shape_dims, self._shape_is_box,
+        return float(_shapes_to_spheres_min_distance(R, t, self._shape_dims[shapes], self._shape_is_box[shapes],
                                                      np.ascontiguousarray(spheres_W, dtype=float)))
 
     def _filter_neighbouring_links(self, plant, scene_graph) -> None:
