@@ -24,7 +24,9 @@ object, the whole handover diagram simulated. It fails at the first check it fai
 
 Times: imagination, selection and planning are wall-clock computation; execution is
 simulated time from the first motion to the end of the release; total = computation +
-execution.
+execution. The planning done while the gripper closes at the pick (the withdrawals,
+``planning_at_the_close``) counts in the computation only where it outlasts the close:
+the arm is at rest until then in any case.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from handover.imagery.imagine import make_imaginer
 from handover.multibody import instance_collision_geometries
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
 from handover.planning.handover_motion import TRAJECTORIES
+from handover.control.sequencer import PLANNING_AT_THE_CLOSE
 from handover.types import Failure, Hand, Stage
 
 ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")
@@ -242,10 +245,17 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
     })
     rec.times_s["computation"] = sum(rec.times_s[k] for k in ("intent", "imagination", "selection", "planning"))
     answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
+    # The planning done while the gripper closes at the pick: the simulation stood still
+    # meanwhile, so the arm's wait on it, what outlasts the close, is counted here.
+    at_close = compute.get(PLANNING_AT_THE_CLOSE, 0.0)
+    rec.times_s["planning_at_the_close"] = at_close
+    if answer.ok:
+        close_s = answer.plan.t_close_end_s - answer.plan.t_close_start_s
+        rec.times_s["computation"] += max(0.0, at_close - close_s)
     if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
         rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
         rec.planning_counts = {k: int(v) for k, v in answer.plan.trajectory_counts.items()}
-        rec.withdrawal_failed = answer.plan.withdrawal_failed
+        rec.withdrawal_failed = answer.plan.withdrawal_failed if answer.plan.withdrawals_planned else ""
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     # The simulation's own speed: simulated seconds per wall second of the loop, less the
     # stages' computation inside it (intent, imagination, selection, planning; the hand
@@ -534,7 +544,7 @@ def summarise(records: list[dict]) -> dict:
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
     out["success_ci95"] = _success_ci(records)
     out["held_failures"] = held_breakdown(records)
-    for k in ("imagination", "planning", "execution", "computation", "total"):
+    for k in ("imagination", "planning", "planning_at_the_close", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
     # Per trajectory (the issue's "planning per trajectory"), over every planned episode;
     # an entry that planned several (the withdrawals' parts) counts each at their mean.
@@ -643,7 +653,9 @@ def main_bench(argv=None) -> int:
               f"S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
               f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
               f"planning {s['median_planning_s']:.2f} s ({s['median_planning_per_trajectory_s']:.2f} s per trajectory over "
-              f"{s['planning_trajectories']}), execution {s['median_execution_s']:.2f} s, total {s['median_total_s']:.2f} s; "
+              f"{s['planning_trajectories']}; {s['median_planning_at_the_close_s']:.2f} s more as the gripper closes), "
+              f"computation {s['median_computation_s']:.2f} s, execution {s['median_execution_s']:.2f} s, "
+              f"total {s['median_total_s']:.2f} s; "
               f"simulation at {s['median_real_time_factor']:.2f}x real time; "
               f"failures {s['failures']}")
         if "paired_vs_full" in s:

@@ -18,6 +18,7 @@ or the person pulls).
 from __future__ import annotations
 
 import copy
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -25,6 +26,10 @@ import numpy as np
 from handover.planning.pick import GRAVITY_M_S2
 from handover.planning.ur5e_ik import joint_offset_for_tcp_shift, tcp_position_W
 from handover.types import FINAL_APPROACH_SEGMENT, Failure, HandoverStatus, Stage
+
+# The ``HandoverStatus.compute_s`` entry for the planning done while the gripper closes at
+# the pick (the plan's withdrawals): the arm waits on it only where it outlasts the close.
+PLANNING_AT_THE_CLOSE = "planning_at_the_close"
 
 
 @dataclass(frozen=True)
@@ -207,6 +212,7 @@ class _Memory:
     t_touch_start: float | None = None
     t_hand_touched: float | None = None  # waiting: when the hand first moved the object
     early_withdrawal: object = None  # the plan's withdrawal from where the hand stopped the approach
+    withdrawals_prepared: bool = False
     wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
     q_released_at: np.ndarray | None = None  # the arm's command when the gripper began to open
     # The yield: the TCP's commanded shift (m), and the joint offset that makes it (rad);
@@ -503,6 +509,13 @@ class HandoverSequence:
                 return o
             o.follow(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
+            if tau >= plan.t_close_start_s and not m.withdrawals_prepared:
+                # The arm is at rest while the fingers close: the plan's withdrawals are
+                # planned now, not before the robot moved (``PLANNING_AT_THE_CLOSE``).
+                t0 = time.perf_counter()
+                plan.prepare_withdrawals()
+                self._compute(PLANNING_AT_THE_CLOSE, time.perf_counter() - t0)
+                m.withdrawals_prepared = True
             if tau > plan.t_close_end_s + 0.2 and self._gripper_empty(x):
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped",
                            Failure.SLIPPED)

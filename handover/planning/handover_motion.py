@@ -5,7 +5,9 @@ the hand), and after the release back along that axis and home.
 Plain planning code over ``ArmModel`` and ``trajectory``: the delivery is planned whole
 before the robot moves (a failure leaves the robot where it is, with the reason); the
 retreat is planned at the same time, so the release is followed at once by a known-safe
-motion.
+motion. The withdrawals (the fingers slid off the object after the release) are planned
+while the gripper closes on the object at the pick (``HandoverMotionPlan.prepare_withdrawals``):
+the arm is at rest then, and where one cannot be planned the retreat serves instead.
 """
 
 from __future__ import annotations
@@ -86,10 +88,31 @@ TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "car
                 "early_withdrawals")
 
 
+@dataclass(frozen=True)
+class Withdrawals:
+    """The moves after a release. ``withdrawal``: at the handover pose, the fingers slid off
+    the object along the gripper's own axis, then home (``withdrawal_from_the_object``);
+    None where that could not be planned (``failed`` says why), and the retreat is used.
+    ``early``: the same from points of the final approach short of the handover pose, for a
+    hand that stops the approach there: (time in the delivery, trajectory) pairs, the
+    trajectory starting at the delivery's joints at that time and ending home; the fingers
+    slide off along the gripper's axis, cross over to where the withdrawal from the pose
+    ends, and go home its way. ``moves``: every segment planned for them."""
+
+    withdrawal: PiecewisePolynomial | None = None
+    spans: list[tuple[str, float, float]] | None = None
+    failed: str = ""
+    early: tuple[tuple[float, PiecewisePolynomial], ...] = ()
+    moves: tuple[Segment, ...] = ()
+
+
 @dataclass
 class HandoverMotionPlan:
     """``delivery``: from the start to rest at the handover pose (gripper closing during
-    the ``close`` span); ``retreat``: from the handover pose back home."""
+    the ``close`` span); ``retreat``: from the handover pose back home. The withdrawals
+    are planned on the first call of ``prepare_withdrawals`` (the sequencer makes it as
+    the gripper closes at the pick, the arm at rest) or the first reading of a figure
+    that needs them."""
 
     delivery: PiecewisePolynomial
     delivery_spans: list[tuple[str, float, float]]
@@ -99,27 +122,63 @@ class HandoverMotionPlan:
     t_close_end_s: float
     q_handover: np.ndarray
     X_WG_handover: np.ndarray
-    planning_s: dict  # seconds: the shared set-up ("models", "ik"), each trajectory (TRAJECTORIES), "total"
-    # Of every planned motion (the withdrawals' too): the least clearance and the fastest
-    # TCP near the hand.
-    min_clearance_m: float
-    max_tcp_speed_near_hand_m_s: float
+    # Seconds: the shared set-up ("models", "ik"), each trajectory (TRAJECTORIES), "total"
+    # (all but the withdrawals'; theirs are added as they are planned).
+    planning_s: dict
+    # Of the delivery and the retreat: the least clearance and the fastest TCP near the hand.
+    planned_min_clearance_m: float
+    planned_max_tcp_speed_near_hand_m_s: float
+    plan_withdrawals: object = field(default=None, repr=False)  # () -> Withdrawals: plans them (None once they are)
     fingers_swapped: bool = False  # the grasp taken with the fingers swapped (see FINGERS_SWAPPED)
-    # After a release at the handover pose: the fingers slid off the object along the
-    # gripper's own axis, then home (``withdrawal_from_the_object``); None where that could
-    # not be planned (``withdrawal_failed`` says why), and the retreat is used.
-    withdrawal: PiecewisePolynomial | None = None
-    withdrawal_spans: list[tuple[str, float, float]] | None = None
-    withdrawal_failed: str = ""  # why there is no withdrawal
-    # The same from points of the final approach short of the handover pose, for a hand
-    # that stops the approach there: (time in the delivery, trajectory) pairs, the
-    # trajectory starting at the delivery's joints at that time and ending home; the fingers
-    # slide off along the gripper's axis, cross over to where the withdrawal from the pose
-    # ends, and go home its way.
-    early_withdrawals: tuple[tuple[float, PiecewisePolynomial], ...] = ()
     # How many trajectories each of ``planning_s``'s TRAJECTORIES entries planned, where
     # not one (the way home through a detour, the withdrawals' parts).
     trajectory_counts: dict = field(default_factory=dict)
+    _withdrawals: Withdrawals | None = field(default=None, repr=False)
+
+    def prepare_withdrawals(self) -> None:
+        """Plans the withdrawals, once (each later call returns at once)."""
+        if self._withdrawals is None:
+            self._withdrawals = self.plan_withdrawals() if self.plan_withdrawals is not None else Withdrawals(
+                failed="not planned")
+            self.plan_withdrawals = None  # (it holds the robot models)
+
+    @property
+    def withdrawals_planned(self) -> bool:
+        return self._withdrawals is not None
+
+    @property
+    def withdrawals(self) -> Withdrawals:
+        self.prepare_withdrawals()
+        return self._withdrawals
+
+    @property
+    def withdrawal(self) -> PiecewisePolynomial | None:
+        return self.withdrawals.withdrawal
+
+    @property
+    def withdrawal_spans(self) -> list[tuple[str, float, float]] | None:
+        return self.withdrawals.spans
+
+    @property
+    def withdrawal_failed(self) -> str:
+        """Why there is no withdrawal from the handover pose ("" where there is one)."""
+        return self.withdrawals.failed
+
+    @property
+    def early_withdrawals(self) -> tuple[tuple[float, PiecewisePolynomial], ...]:
+        return self.withdrawals.early
+
+    @property
+    def min_clearance_m(self) -> float:
+        """The least clearance of every planned motion, the withdrawals' too."""
+        clearances = [c for c in (self.planned_min_clearance_m, *(s.min_clearance_m for s in self.withdrawals.moves))
+                      if np.isfinite(c)]
+        return min(clearances) if clearances else float("nan")
+
+    @property
+    def max_tcp_speed_near_hand_m_s(self) -> float:
+        """The fastest TCP near the hand over every planned motion, the withdrawals' too."""
+        return max([self.planned_max_tcp_speed_near_hand_m_s, *(s.max_tcp_speed_near_hand_m_s for s in self.withdrawals.moves)])
 
     @property
     def delivery_s(self) -> float:
@@ -521,45 +580,49 @@ def plan_handover_motion(
     home_segments = [limit_speed_near(arm_carry, seg, hand_center_W, lim) for seg in home_segments]
     timings["return_home"] = time.perf_counter() - t0
     retreat, retreat_spans = concatenate([back, *home_segments])
-    t0 = time.perf_counter()
-    withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
-    early_withdrawals, early_moves = (), []
     # The robot with the object where it was handed over (and as lifted): made when needed.
     arm_by_object = functools.cache(lambda: robot.view(HANDED_OVER))
     arm_by_lifted_object = lambda: robot.view(HANDED_OVER, LIFTED_BY_THE_RECEIVER)  # noqa: E731
-    try:
-        withdrawal_segments, arm_home = withdrawal_from_the_object(arm_empty, arm_by_object, X_WG_handover, q_handover, q_home,
-                                                                   lim, hand_center_W, config.withdraw_distance_m,
-                                                                   arm_by_lifted_object)
-        withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
-    except PlanningError as e:  # the retreat serves instead
-        withdrawal_failed = f"{e.segment}: {e.reason}"
-    timings["withdrawal"] = time.perf_counter() - t0  # the slide off and the way home from it
-    t0 = time.perf_counter()
     approach_span = next(((a, b) for name, a, b in spans if name == FINAL_APPROACH_SEGMENT), None)
-    if withdrawal_segments and approach_span is not None:
-        slide_out, home_from_out = withdrawal_segments
-        # Across to the way home clear of what that way home keeps off (its own model).
-        early_withdrawals, early_moves = withdrawals_from_the_approach(
-            arm_empty, arm_home, delivery, approach_span, slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(),
-            home_from_out, lim, hand_center_W, config.withdraw_distance_m, config.early_withdrawal_steps_s)
-    timings["early_withdrawals"] = time.perf_counter() - t0
+    counts = {"return_home": len(home_segments)}
+
+    def plan_withdrawals() -> Withdrawals:
+        t0 = time.perf_counter()
+        withdrawal, withdrawal_spans, withdrawal_failed, withdrawal_segments = None, None, "", []
+        early_withdrawals, early_moves = (), []
+        try:
+            withdrawal_segments, arm_home = withdrawal_from_the_object(
+                arm_empty, arm_by_object, X_WG_handover, q_handover, q_home, lim, hand_center_W, config.withdraw_distance_m,
+                arm_by_lifted_object)
+            withdrawal, withdrawal_spans = concatenate(withdrawal_segments)
+        except PlanningError as e:  # the retreat serves instead
+            withdrawal_failed = f"{e.segment}: {e.reason}"
+        timings["withdrawal"] = time.perf_counter() - t0  # the slide off and the way home from it
+        t0 = time.perf_counter()
+        if withdrawal_segments and approach_span is not None:
+            slide_out, home_from_out = withdrawal_segments
+            # Across to the way home clear of what that way home keeps off (its own model).
+            early_withdrawals, early_moves = withdrawals_from_the_approach(
+                arm_empty, arm_home, delivery, approach_span,
+                slide_out.trajectory.value(slide_out.trajectory.end_time()).ravel(), home_from_out, lim, hand_center_W,
+                config.withdraw_distance_m, config.early_withdrawal_steps_s)
+        timings["early_withdrawals"] = time.perf_counter() - t0
+        counts.update(withdrawal=max(1, len(withdrawal_segments)), early_withdrawals=len(early_moves))
+        return Withdrawals(withdrawal, withdrawal_spans, withdrawal_failed, early_withdrawals,
+                           tuple(withdrawal_segments) + tuple(early_moves))
 
     close = next(s for s in spans if s[0] == "close")
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
-    moves = segments + [back, *home_segments, *withdrawal_segments, *early_moves]
+    moves = segments + [back, *home_segments]
     near_speed = max(s.max_tcp_speed_near_hand_m_s for s in moves)
     clearances = [s.min_clearance_m for s in moves if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(
         delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,
         t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=X_WG_handover,
-        planning_s=timings, min_clearance_m=min(clearances) if clearances else float("nan"),
-        max_tcp_speed_near_hand_m_s=near_speed, fingers_swapped=bool(turn),
-        withdrawal=withdrawal, withdrawal_spans=withdrawal_spans, withdrawal_failed=withdrawal_failed,
-        early_withdrawals=early_withdrawals,
-        trajectory_counts={"return_home": len(home_segments), "withdrawal": max(1, len(withdrawal_segments)),
-                           "early_withdrawals": len(early_moves)},
+        planning_s=timings, planned_min_clearance_m=min(clearances) if clearances else float("nan"),
+        planned_max_tcp_speed_near_hand_m_s=near_speed, plan_withdrawals=plan_withdrawals, fingers_swapped=bool(turn),
+        trajectory_counts=counts,
     )
 
 

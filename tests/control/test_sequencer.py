@@ -30,7 +30,7 @@ def _plan():
     X_WG[:3, 3] = tcp_position_W(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
                            t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG, withdrawal=None,
-                           early_withdrawals=())
+                           early_withdrawals=(), prepare_withdrawals=lambda: None)
 
 
 class Script:
@@ -80,6 +80,29 @@ def test_happy_path_releases_only_after_the_receiver_takes_the_load():
     closed_during_wait = [w for t, s, w in widths if s == Stage.WAITING_FOR_GRIP]
     assert closed_during_wait and max(closed_during_wait) < 0.002
     assert seq.status.compute_s["planning"] == 0.3
+
+
+def test_the_withdrawals_are_planned_once_as_the_gripper_closes_with_the_arm_at_rest():
+    """The plan's withdrawals wait for the close at the pick (the arm holds still there),
+    once, and the seconds they took are the sequencer's ``PLANNING_AT_THE_CLOSE``."""
+    from handover.control.sequencer import PLANNING_AT_THE_CLOSE
+
+    calls = []
+    plan = _plan()
+    script = Script(weight_taken_at=3.0, plan=plan)
+    seq = HandoverSequence(Q0, 0.039, 0.001, lambda _: 0.6, lambda _: 100.0)
+    plan.prepare_withdrawals = lambda: calls.append((seq.status.stage, seq.m.t_stage, seq.out.q_command.copy()))
+    t, q = 0.0, Q0.copy()
+    while t < 15.0 and not seq.status.finished:
+        q = seq.step(script.inputs(seq, t, q)).q_command.copy()
+        if seq.status.stage == Stage.DELIVERING and t - seq.m.t_stage < plan.t_close_start_s:
+            assert not calls  # not before the close
+        t = round(t + 0.01, 6)
+    assert seq.status.stage == Stage.DONE and len(calls) == 1
+    stage, t_delivery, q_then = calls[0]
+    assert stage == Stage.DELIVERING
+    assert np.allclose(q_then, plan.delivery.value(plan.t_close_start_s).ravel(), atol=0.02)  # at the close
+    assert PLANNING_AT_THE_CLOSE in seq.status.compute_s and seq.status.compute_s[PLANNING_AT_THE_CLOSE] >= 0.0
 
 
 def test_a_receiver_that_never_grips_gets_the_object_taken_back():

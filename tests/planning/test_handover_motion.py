@@ -49,6 +49,11 @@ def test_after_the_release_the_fingers_slide_off_along_the_gripper_axis_then_go_
 
     obj, imagined, real, sel = handover
     plan = _plan(obj, imagined, real, sel, sel.grasp.X_OG)
+    # Planned when asked (the sequencer asks as the gripper closes at the pick), not with
+    # the delivery: the robot moves sooner.
+    assert not plan.withdrawals_planned and "withdrawal" not in plan.planning_s
+    plan.prepare_withdrawals()
+    assert plan.withdrawals_planned and {"withdrawal", "early_withdrawals"} <= set(plan.planning_s)
     assert plan.withdrawal is not None
     names = [n for n, _, _ in plan.withdrawal_spans]
     assert names == ["withdraw the fingers", "return home"]
