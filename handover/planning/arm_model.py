@@ -18,6 +18,7 @@ from numba import njit
 from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, ProximityProperties, Role, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.tree import FixedOffsetFrame
 from pydrake.planning import RobotDiagramBuilder
 from pydrake.solvers import SnoptSolver, Solve
 
@@ -147,12 +148,14 @@ class ArmModel:
         `capsule_obstacles_W`: (end A, end B, radius), e.g. the receiver's forearm;
         `attached_object`: (SDF path, X_GO), an object held at the TCP: it moves with the
         gripper and must clear the world too (its contact with the fingers is filtered).
+        X_GO None: held only in a ``view`` that says where (``holding``), absent from this
+        model's own context.
         `switchable_obstacles`: (name, SDF path, X_W_model) objects in the world only in a
         ``view`` that names them. This model's own context has none of them; each view is
         the same plant with its own context, so one model serves the robot in several
-        worlds (the object on the table, handed over, lifted by the receiver) where
-        building one each costs tens of milliseconds, most of it registering the hand's
-        obstacle spheres."""
+        worlds (the object on the table, handed over, lifted by the receiver, carried)
+        where building one each costs tens of milliseconds, most of it registering the
+        hand's obstacle spheres."""
         builder = RobotDiagramBuilder(time_step=0.0)
         plant = builder.plant()
         parser = make_parser(plant)
@@ -177,13 +180,17 @@ class ArmModel:
             if name in switchable:
                 raise ValueError(f"two switchable obstacles are both named {name!r}")
             switchable[name] = _register_in_world(plant, f"switchable_{name}", path, X_WM)
-        held_body = None
+        held_body, self._held_frame, X_GO = None, None, None
         if attached_object is not None:
             path, X_GO = attached_object
             instance = parser.AddModelsFromString(planning_sdf_text(str(path)), "sdf")[0]
             plant.RenameModelInstance(instance, "attached_object")
             held_body = plant.get_body(plant.GetBodyIndices(instance)[0])
-            plant.WeldFrames(plant.GetFrameByName("tcp", self.gripper), held_body.body_frame(), RigidTransform(np.asarray(X_GO)))
+            # Welded to a frame whose offset from the TCP is a parameter: each view holds it
+            # where its own grasp does.
+            self._held_frame = plant.AddFrame(FixedOffsetFrame(
+                "held_object", plant.GetFrameByName("tcp", self.gripper), RigidTransform(np.eye(4) if X_GO is None else np.asarray(X_GO))))
+            plant.WeldFrames(self._held_frame, held_body.body_frame(), RigidTransform())
         plant.Finalize()
         scene_graph = builder.scene_graph()
         self._filter_neighbouring_links(plant, scene_graph)
@@ -194,6 +201,7 @@ class ArmModel:
                     GeometrySet(gripper_geometries), GeometrySet(plant.GetCollisionGeometriesForBody(held_body))))
         self._scene_graph = scene_graph
         self._switchable = switchable
+        self._held_geometries = [] if held_body is None else list(plant.GetCollisionGeometriesForBody(held_body))
         self.plant = plant
         self._robot_shapes = self._collision_shapes(plant, scene_graph)
         self._branches: dict[bytes, int | None] = {}
@@ -202,7 +210,7 @@ class ArmModel:
         self._shape_is_box = np.array([kind == "box" for _, kind, _ in self._robot_shapes])
         self._num_arm_shapes = len(instance_collision_geometries(plant, self.arm))  # (the gripper's follow)
         self.diagram = builder.Build()
-        self._new_context(())
+        self._new_context((), None if X_GO is None else np.asarray(X_GO, float))
         self.tcp_frame = plant.GetFrameByName("tcp", self.gripper)
         self.tool0_frame = plant.GetFrameByName("tool0", self.arm)
         self.num_arm_positions = 6
@@ -215,27 +223,40 @@ class ArmModel:
         X_W_tool0 = self.tool0_frame.CalcPoseInWorld(self.plant_context).GetAsMatrix4()
         self._X_tcp_tool0 = np.linalg.inv(self.tcp_pose(np.zeros(6))) @ X_W_tool0
 
-    def _new_context(self, active: tuple[str, ...]) -> None:
-        """A context of its own in which only the ``active`` switchable obstacles collide."""
+    def _new_context(self, active: tuple[str, ...], holding: np.ndarray | None) -> None:
+        """A context of its own in which only the ``active`` switchable obstacles collide,
+        and the attached object is held at X_GO ``holding`` (None: not held)."""
         self.context = self.diagram.CreateDefaultContext()
         self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
         self.active_obstacles = tuple(active)
+        self.holding = None if holding is None else np.array(holding, float)
         inactive = [g for name, geometries in self._switchable.items() if name not in active for g in geometries]
+        if holding is None:
+            inactive += self._held_geometries
+        else:
+            self._held_frame.SetPoseInParentFrame(self.plant_context, RigidTransform(self.holding))
         if inactive:
             scene_graph_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
             everything = self._scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity)
             self._scene_graph.collision_filter_manager(scene_graph_context).Apply(
                 CollisionFilterDeclaration().ExcludeBetween(GeometrySet(inactive), GeometrySet(everything)))
 
-    def view(self, *active: str) -> "ArmModel":
-        """This model in a world with only the named switchable obstacles (see ``__init__``):
-        the same plant, with its own context."""
+    def view(self, *active: str, holding: np.ndarray | None = None) -> "ArmModel":
+        """This model in a world with only the named switchable obstacles, holding the
+        attached object at X_GO ``holding`` (None: not holding it; see ``__init__``): the
+        same plant, with its own context."""
         unknown = [name for name in active if name not in self._switchable]
         if unknown:
             raise ValueError(f"no switchable obstacle named {', '.join(map(repr, unknown))}; this model has "
                              f"{', '.join(map(repr, self._switchable)) or 'none'}")
+        if holding is not None:
+            holding = np.asarray(holding, float)
+            if self._held_frame is None:
+                raise ValueError("this model has no attached object to hold (ArmModel(attached_object=...))")
+            if holding.shape != (4, 4) or not np.all(np.isfinite(holding)):
+                raise ValueError(f"holding must be a finite 4x4 pose X_GO, got shape {holding.shape}")
         view = copy.copy(self)
-        view._new_context(tuple(active))
+        view._new_context(tuple(active), holding)
         return view
 
     def _collision_shapes(self, plant, scene_graph) -> list[tuple]:

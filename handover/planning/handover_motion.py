@@ -396,9 +396,9 @@ def plan_handover_motion(
     object, wrist 3 half a turn round. ``shared_models``: a dict kept across calls with the
     same ``mounting``, ``object_model``, ``X_WO_table``, table, ``hand_vertices_W`` and
     ``forearm_W`` (``plan_over_grasps``' fallbacks), for what is built from those alone:
-    the hand's obstacle spheres, and the model the empty gripper's worlds are views of
-    (for each place the object is handed over in). "models" in ``planning_s``: building
-    the robot models (that one where not reused, and the one carrying the object)."""
+    the hand's obstacle spheres, and the robot model every world of the handover is a view
+    of (for each place the object is handed over in). "models" in ``planning_s``: building
+    that model where not reused, and its views of the object on the table and carried."""
     t_all = time.perf_counter()
     lim = config.limits
     models = {} if shared_models is None else shared_models
@@ -415,17 +415,17 @@ def plan_handover_motion(
     X_WO_lifted = X_WO_handover.copy()
     X_WO_lifted[2, 3] += TAKE_LIFT_M
     t0 = time.perf_counter()
-    # One robot model for every world the handover passes through with the gripper empty
-    # (each a view of it): the object on the table, handed over, and lifted by the
-    # receiver. (Carrying it is a model of its own, below.)
-    # A fallback grasp handing the object over in the same place reuses it, and the view
-    # of the object on the table.
+    # One robot model for every world the handover passes through (each a view of it):
+    # the gripper empty with the object on the table, handed over, and lifted by the
+    # receiver; and the gripper carrying it (below, the view holding it where this grasp
+    # does). A fallback grasp handing the object over in the same place reuses it, and the
+    # view of the object on the table.
     key = ("robot", np.round(X_WO_handover, 9).tobytes())
     if key not in models:
         sdf = object_model.sdf_path
         robot = ArmModel(mounting, switchable_obstacles=(
             (ON_THE_TABLE, sdf, X_WO_table), (HANDED_OVER, sdf, X_WO_handover), (LIFTED_BY_THE_RECEIVER, sdf, X_WO_lifted)),
-            **common)
+            attached_object=(sdf, None), **common)
         models[key] = robot, robot.view(ON_THE_TABLE)
     robot, arm_free = models[key]
     arm_empty = robot  # (the model's own context has none of the switchable obstacles)
@@ -467,7 +467,7 @@ def plan_handover_motion(
     X_lift = X_WG_grasp.copy()
     X_lift[2, 3] += config.lift_height_m
     t0 = time.perf_counter()
-    arm_carry = ArmModel(mounting, attached_object=(object_model.sdf_path, np.linalg.inv(X_OG)), **common)
+    arm_carry = robot.view(holding=np.linalg.inv(X_OG))
     timings["models"] += time.perf_counter() - t0
 
     segments: list[Segment] = []

@@ -3,6 +3,7 @@ approaches, and the slow zone near the person."""
 
 import numpy as np
 import pytest
+from pydrake.math import RotationMatrix
 
 from handover.hand import sample_receiving_hand
 from handover.planning.arm_model import ArmModel
@@ -327,6 +328,44 @@ def test_a_view_of_the_planning_model_meets_only_the_obstacles_it_names():
     assert robot.active_obstacles == () and views[2].active_obstacles == ("on the table", "raised")
     with pytest.raises(ValueError, match="no switchable obstacle named 'lifted'.*'on the table', 'raised'"):
         robot.view("lifted")
+
+
+def test_a_view_holding_the_attached_object_measures_what_a_model_built_holding_it_does():
+    """The object a view holds (ArmModel(attached_object=(sdf, None)).view(holding=X_GO)):
+    each grasp's view measures what a model built with the object welded there measures,
+    a view holding nothing what a model without it measures, and bad poses are refused."""
+    from handover.objects import load_object
+
+    obj = load_object("bottle")
+    X_table = np.eye(4)
+    X_table[:3, 3] = (0.45, -0.1, 0.0)
+    robot = ArmModel("inward", switchable_obstacles=(("on the table", obj.sdf_path, X_table),),
+                     attached_object=(obj.sdf_path, None))
+    grasps = []
+    for angle in (0.0, 1.2):
+        X_GO = np.eye(4)
+        X_GO[:3, :3] = RotationMatrix.MakeXRotation(angle).matrix()
+        X_GO[:3, 3] = (0.0, 0.01, 0.06)
+        grasps.append(X_GO)
+    views = [robot.view(holding=X_GO) for X_GO in grasps] + [robot.view("on the table")]
+    built = [ArmModel("inward", attached_object=(obj.sdf_path, X_GO)) for X_GO in grasps] + [
+        ArmModel("inward", obstacles=((obj.sdf_path, X_table),))]
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        q = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-2.2, -0.8), rng.uniform(0.5, 2.2), -1.6, -1.57, 0.0])
+        for view, model in zip(views, built):
+            assert view.clearances_m(q) == pytest.approx(model.clearances_m(q), abs=1e-12)
+    # Held low under the gripper, the bottle reaches into the table where the empty gripper clears it.
+    X_WG = np.diag([1.0, -1.0, -1.0, 1.0])  # pointing down, 5 cm over the table
+    X_WG[:3, 3] = (0.5, 0.1, 0.05)
+    q_low = robot.solve_ik(X_WG, np.array([0.0, -1.2, 1.8, -2.2, -1.57, 0.0])).q
+    X_low = np.eye(4)
+    X_low[:3, 3] = (0.0, 0.0, 0.08)  # 8 cm along the approach, below the TCP
+    assert robot.min_distance_m(q_low) > 0.0 > robot.view(holding=X_low).min_distance_m(q_low)
+    with pytest.raises(ValueError, match="finite 4x4 pose"):
+        robot.view(holding=np.eye(3))
+    with pytest.raises(ValueError, match="no attached object"):
+        ArmModel("inward").view(holding=np.eye(4))
 
 
 def test_an_obstacle_fixed_in_the_world_has_the_shapes_and_poses_of_its_model_welded_there():
