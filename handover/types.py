@@ -158,6 +158,7 @@ class HandObservation(SharedValue):
     # (3,) unit, from the wrist towards the elbow, as seen; None: not seen (the forearm is
     # then assumed to run back along the hand's direction).
     forearm_axis_W: np.ndarray | None = None
+    latency_s: float = 0.0  # the wall time perceiving took (segmentation, the fits)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ object, the whole handover diagram simulated. It fails at the first check it fai
   time the gripper opened, lost as the fingers opened, or lost as the arm withdrew;
 * other stages (perception, intent, imagination) are named as themselves.
 
-Times: imagination, selection and planning are wall-clock computation; execution is
+Times: the hand's perception (segmentation and fits, not the cameras' rendering), the
+intent, imagination, selection and planning are wall-clock computation; execution is
 simulated time from the first motion to the end of the release; total = computation +
 execution. The planning done while the gripper closes at the pick (the withdrawals,
 ``planning_at_the_close``) counts in the computation only where it outlasts the close:
@@ -241,9 +242,10 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         "selection": compute.get("selection", 0.0),
         "planning": compute.get("planning", 0.0),
         "intent": compute.get("intent", 0.0),
+        "perception": compute.get("perception", 0.0),
         "execution": (t_released - t_motion) if (t_motion is not None and t_released is not None) else float("nan"),
     })
-    rec.times_s["computation"] = sum(rec.times_s[k] for k in ("intent", "imagination", "selection", "planning"))
+    rec.times_s["computation"] = sum(rec.times_s[k] for k in ("perception", "intent", "imagination", "selection", "planning"))
     answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
     # The planning done while the gripper closes at the pick: the simulation stood still
     # meanwhile, so the arm's wait on it, what outlasts the close, is counted here.
@@ -258,8 +260,8 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         rec.withdrawal_failed = answer.plan.withdrawal_failed if answer.plan.withdrawals_planned else ""
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     # The simulation's own speed: simulated seconds per wall second of the loop, less the
-    # stages' computation inside it (intent, imagination, selection, planning; the hand
-    # perception's rendering and fitting stay in, so it errs on the slow side).
+    # stages' computation inside it (perception, intent, imagination, selection, planning;
+    # the cameras' rendering stays in, so it errs on the slow side).
     rec.times_s["simulated"] = float(context.get_time())
     physics_wall = rec.times_s["sim_wall"] - rec.times_s["computation"]
     rec.times_s["real_time_factor"] = rec.times_s["simulated"] / physics_wall if physics_wall > 0 else float("nan")
@@ -544,7 +546,7 @@ def summarise(records: list[dict]) -> dict:
     out["success_rate"] = float(np.mean([r["success"] for r in records])) if records else float("nan")
     out["success_ci95"] = _success_ci(records)
     out["held_failures"] = held_breakdown(records)
-    for k in ("imagination", "planning", "planning_at_the_close", "execution", "computation", "total"):
+    for k in ("perception", "imagination", "planning", "planning_at_the_close", "execution", "computation", "total"):
         out[f"median_{k}_s"] = med(records, k)
     # Per trajectory (the issue's "planning per trajectory"), over every planned episode;
     # an entry that planned several (the withdrawals' parts) counts each at their mean.
@@ -651,7 +653,8 @@ def main_bench(argv=None) -> int:
         lo, hi = s["success_ci95"]
         print(f"{ablation}: success {s['success_rate'] * 100:.0f}% ({lo * 100:.0f}-{hi * 100:.0f}% at 95%; "
               f"S0 {s.get('S0_success_rate', float('nan')) * 100:.0f}%, "
-              f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median imagination {s['median_imagination_s']:.2f} s, "
+              f"S1 {s.get('S1_success_rate', float('nan')) * 100:.0f}%); median perception {s['median_perception_s']:.2f} s, "
+              f"imagination {s['median_imagination_s']:.2f} s, "
               f"planning {s['median_planning_s']:.2f} s ({s['median_planning_per_trajectory_s']:.2f} s per trajectory over "
               f"{s['planning_trajectories']}; {s['median_planning_at_the_close_s']:.2f} s more as the gripper closes), "
               f"computation {s['median_computation_s']:.2f} s, execution {s['median_execution_s']:.2f} s, "

@@ -73,7 +73,7 @@ def main_run(argv=None) -> int:
     print(f"request: {rec.utterance!r} -> {rec.task or '(no task)'}")
     print(("SUCCESS" if rec.success else f"FAILED ({rec.failure}): {rec.reason}"))
     if t:
-        print(f"imagination {t.get('imagination', 0):.2f} s, selection {t.get('selection', 0):.2f} s, planning {t.get('planning', 0):.2f} s "
+        print(f"perception {t.get('perception', 0):.2f} s, imagination {t.get('imagination', 0):.2f} s, selection {t.get('selection', 0):.2f} s, planning {t.get('planning', 0):.2f} s "
               f"(and {t.get('planning_at_the_close', 0):.2f} s as the gripper closed), computation {t.get('computation', 0):.2f} s, "
               f"execution {t.get('execution', float('nan')):.2f} s (simulated), total {t.get('total', float('nan')):.2f} s")
     if a.record:

@@ -441,6 +441,7 @@ class HandoverSequence:
         elif s == Stage.PERCEIVING:
             if x.perception_answered == o.perception_request:
                 obs = x.hand_observation
+                self._compute("perception", obs.latency_s)
                 if obs.found:
                     o.intent_request = x.utterance_seq
                     self._enter(Stage.INTENT, t)

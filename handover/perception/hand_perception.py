@@ -7,6 +7,8 @@ gives ``found=False`` with a reason; corrupt input raises ``ValueError`` naming 
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,7 +48,14 @@ def _surface_distances(points: np.ndarray, vertices: np.ndarray, faces: np.ndarr
 
 
 def perceive_hand(views: list[RgbdView] | RgbdView, config: HandPerceptionConfig = HandPerceptionConfig()) -> HandObservation:
-    """The receiving hand seen in ``views`` (fused), as a world-frame HandObservation."""
+    """The receiving hand seen in ``views`` (fused), as a world-frame HandObservation
+    (``latency_s``: the wall time it took)."""
+    t0 = time.perf_counter()
+    observation = _perceive_hand(views, config)
+    return dataclasses.replace(observation, latency_s=time.perf_counter() - t0)
+
+
+def _perceive_hand(views, config: HandPerceptionConfig) -> HandObservation:
     from handover.hand.model import get_hand_model
 
     if isinstance(views, RgbdView):

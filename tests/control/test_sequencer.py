@@ -51,7 +51,8 @@ class Script:
             load = -11.8
         return SequencerInputs(
             t=t, utterance_seq=1,
-            perception_answered=o.perception_request, hand_observation=HandObservation(found=self.found, reason="no hand in view"),
+            perception_answered=o.perception_request,
+            hand_observation=HandObservation(found=self.found, reason="no hand in view", latency_s=0.25),
             intent_answered=o.intent_request, intent=intent,
             imagination_answered=o.imagination_request, imagination=Imagination(True, intent.task, timings_s={"total": 0.05}),
             selection_answered=o.selection_request, selection=GraspSelection(True, timings_s={"total_s": 0.02}),
@@ -79,7 +80,7 @@ def test_happy_path_releases_only_after_the_receiver_takes_the_load():
     assert times["releasing"] >= 3.1  # not before the load moved to the hand
     closed_during_wait = [w for t, s, w in widths if s == Stage.WAITING_FOR_GRIP]
     assert closed_during_wait and max(closed_during_wait) < 0.002
-    assert seq.status.compute_s["planning"] == 0.3
+    assert seq.status.compute_s["planning"] == 0.3 and seq.status.compute_s["perception"] == 0.25
 
 
 def test_the_withdrawals_are_planned_once_as_the_gripper_closes_with_the_arm_at_rest():

@@ -34,6 +34,7 @@ def test_fit_on_rendered_hands_meets_the_targets(rendered_hands):
         assert obs.pose.side == rh.side and obs.pose.theta_rad.shape == (16, 3)
         assert obs.fit_quality > 0.8 and obs.fit_rmse_m < 0.008 and obs.num_points > 500
         assert not obs.frame.degenerate
+        assert obs.latency_s > 0.0  # timed: the benchmark counts it in the computation
         c_err.append(np.linalg.norm(obs.frame.center_m - rh.frame.center_m))
         d_err.append(_angle_deg(obs.frame.direction, rh.frame.direction))
         p_err.append(_angle_deg(obs.frame.palm_normal, rh.frame.palm_normal))
