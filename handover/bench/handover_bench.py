@@ -245,25 +245,27 @@ def _run(rec: EpisodeRecord, imaginer, intent_backend, record_html, utterance, r
         "perception": compute.get("perception", 0.0),
         "execution": (t_released - t_motion) if (t_motion is not None and t_released is not None) else float("nan"),
     })
-    rec.times_s["computation"] = sum(rec.times_s[k] for k in ("perception", "intent", "imagination", "selection", "planning"))
+    stages_wall = sum(rec.times_s[k] for k in ("perception", "intent", "imagination", "selection", "planning"))
+    rec.times_s["computation"] = stages_wall
     answer = planner.GetOutputPort("motion_plan").Eval(planner.GetMyContextFromRoot(context))
     # The planning done while the gripper closes at the pick: the simulation stood still
     # meanwhile, so the arm's wait on it, what outlasts the close, is counted here.
     at_close = compute.get(PLANNING_AT_THE_CLOSE, 0.0)
     rec.times_s["planning_at_the_close"] = at_close
+    stages_wall += at_close
     if answer.ok:
         close_s = answer.plan.t_close_end_s - answer.plan.t_close_start_s
         rec.times_s["computation"] += max(0.0, at_close - close_s)
-    if answer.ok:  # the planner's own figures: its set-up, and each trajectory it planned
+        # The planner's own figures: its set-up, and each trajectory it planned.
         rec.planning_s = {k: float(v) for k, v in answer.plan.planning_s.items()}
         rec.planning_counts = {k: int(v) for k, v in answer.plan.trajectory_counts.items()}
         rec.withdrawal_failed = answer.plan.withdrawal_failed if answer.plan.withdrawals_planned else ""
     rec.times_s["total"] = rec.times_s["computation"] + rec.times_s["execution"]
     # The simulation's own speed: simulated seconds per wall second of the loop, less the
-    # stages' computation inside it (perception, intent, imagination, selection, planning;
-    # the cameras' rendering stays in, so it errs on the slow side).
+    # stages' computation inside it (perception, intent, imagination, selection, planning,
+    # the planning at the close; the cameras' rendering stays in, so it errs on the slow side).
     rec.times_s["simulated"] = float(context.get_time())
-    physics_wall = rec.times_s["sim_wall"] - rec.times_s["computation"]
+    physics_wall = rec.times_s["sim_wall"] - stages_wall
     rec.times_s["real_time_factor"] = rec.times_s["simulated"] / physics_wall if physics_wall > 0 else float("nan")
     rec.checks = {"grip_creep_m": None if creep is None else creep[0], "grip_creep_deg": None if creep is None else creep[1],
                   "arrival_distance_m": arrival_distance, "robot_touched_receiver": touched_receiver,
