@@ -43,11 +43,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from handover.control.sequencer import PLANNING_AT_THE_CLOSE
 from handover.imagery.imagine import make_imaginer
 from handover.multibody import instance_collision_geometries
 from handover.objects import OBJECT_IDS, S1_IDS, load_object
 from handover.planning.handover_motion import TRAJECTORIES
-from handover.control.sequencer import PLANNING_AT_THE_CLOSE
 from handover.types import Failure, Hand, Stage
 
 ABLATIONS = ("none", "no_usage_awareness", "no_hand_avoidance", "random_grasp")

@@ -212,7 +212,6 @@ class _Memory:
     t_touch_start: float | None = None
     t_hand_touched: float | None = None  # waiting: when the hand first moved the object
     early_withdrawal: object = None  # the plan's withdrawal from where the hand stopped the approach
-    withdrawals_prepared: bool = False
     wrench_tare: np.ndarray | None = None  # the tool's load at rest before the motion (zeroing the sensor)
     q_released_at: np.ndarray | None = None  # the arm's command when the gripper began to open
     # The yield: the TCP's commanded shift (m), and the joint offset that makes it (rad);
@@ -510,13 +509,12 @@ class HandoverSequence:
                 return o
             o.follow(plan.delivery, tau)
             o.gripper_width_m = self.open_width_m if tau < plan.t_close_start_s else self.closed_width_m
-            if tau >= plan.t_close_start_s and not m.withdrawals_prepared:
+            if tau >= plan.t_close_start_s and not plan.withdrawals_planned:
                 # The arm is at rest while the fingers close: the plan's withdrawals are
                 # planned now, not before the robot moved (``PLANNING_AT_THE_CLOSE``).
                 t0 = time.perf_counter()
                 plan.prepare_withdrawals()
                 self._compute(PLANNING_AT_THE_CLOSE, time.perf_counter() - t0)
-                m.withdrawals_prepared = True
             if tau > plan.t_close_end_s + 0.2 and self._gripper_empty(x):
                 self._fail(t, f"the object slipped out of the gripper (it closed to {x.gripper_width_m * 1000:.0f} mm); stopped",
                            Failure.SLIPPED)

@@ -229,12 +229,11 @@ class ArmModel:
         self.context = self.diagram.CreateDefaultContext()
         self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
         self.active_obstacles = tuple(active)
-        self.holding = None if holding is None else np.array(holding, float)
         inactive = [g for name, geometries in self._switchable.items() if name not in active for g in geometries]
         if holding is None:
             inactive += self._held_geometries
         else:
-            self._held_frame.SetPoseInParentFrame(self.plant_context, RigidTransform(self.holding))
+            self._held_frame.SetPoseInParentFrame(self.plant_context, RigidTransform(np.asarray(holding, float)))
         if inactive:
             scene_graph_context = self._scene_graph.GetMyMutableContextFromRoot(self.context)
             everything = self._scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity)

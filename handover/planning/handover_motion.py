@@ -88,6 +88,13 @@ TRAJECTORIES = ("to_pregrasp", "approach_object", "lift", "final_approach", "car
                 "early_withdrawals")
 
 
+def _least_clearance(clearances) -> float:
+    """The least of the finite clearances (a move that keeps no margin reports inf); nan
+    where there is none."""
+    finite = [c for c in clearances if np.isfinite(c)]
+    return min(finite) if finite else float("nan")
+
+
 @dataclass(frozen=True)
 class Withdrawals:
     """The moves after a release. ``withdrawal``: at the handover pose, the fingers slid off
@@ -128,7 +135,7 @@ class HandoverMotionPlan:
     # Of the delivery and the retreat: the least clearance and the fastest TCP near the hand.
     planned_min_clearance_m: float
     planned_max_tcp_speed_near_hand_m_s: float
-    plan_withdrawals: object = field(default=None, repr=False)  # () -> Withdrawals: plans them (None once they are)
+    plan_withdrawals: object = field(repr=False)  # () -> Withdrawals: plans them (None once they are)
     fingers_swapped: bool = False  # the grasp taken with the fingers swapped (see FINGERS_SWAPPED)
     # How many trajectories each of ``planning_s``'s TRAJECTORIES entries planned, where
     # not one (the way home through a detour, the withdrawals' parts).
@@ -138,8 +145,7 @@ class HandoverMotionPlan:
     def prepare_withdrawals(self) -> None:
         """Plans the withdrawals, once (each later call returns at once)."""
         if self._withdrawals is None:
-            self._withdrawals = self.plan_withdrawals() if self.plan_withdrawals is not None else Withdrawals(
-                failed="not planned")
+            self._withdrawals = self.plan_withdrawals()
             self.plan_withdrawals = None  # (it holds the robot models)
 
     @property
@@ -171,9 +177,7 @@ class HandoverMotionPlan:
     @property
     def min_clearance_m(self) -> float:
         """The least clearance of every planned motion, the withdrawals' too."""
-        clearances = [c for c in (self.planned_min_clearance_m, *(s.min_clearance_m for s in self.withdrawals.moves))
-                      if np.isfinite(c)]
-        return min(clearances) if clearances else float("nan")
+        return _least_clearance([self.planned_min_clearance_m, *(s.min_clearance_m for s in self.withdrawals.moves)])
 
     @property
     def max_tcp_speed_near_hand_m_s(self) -> float:
@@ -615,12 +619,11 @@ def plan_handover_motion(
     # limit_speed_near measured each segment after retiming; the plan's figure is their max.
     moves = segments + [back, *home_segments]
     near_speed = max(s.max_tcp_speed_near_hand_m_s for s in moves)
-    clearances = [s.min_clearance_m for s in moves if np.isfinite(s.min_clearance_m)]
     timings["total"] = time.perf_counter() - t_all
     return HandoverMotionPlan(
         delivery=delivery, delivery_spans=spans, retreat=retreat, retreat_spans=retreat_spans,
         t_close_start_s=close[1], t_close_end_s=close[2], q_handover=q_handover, X_WG_handover=X_WG_handover,
-        planning_s=timings, planned_min_clearance_m=min(clearances) if clearances else float("nan"),
+        planning_s=timings, planned_min_clearance_m=_least_clearance([s.min_clearance_m for s in moves]),
         planned_max_tcp_speed_near_hand_m_s=near_speed, plan_withdrawals=plan_withdrawals, fingers_swapped=bool(turn),
         trajectory_counts=counts,
     )

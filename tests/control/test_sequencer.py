@@ -30,7 +30,7 @@ def _plan():
     X_WG[:3, 3] = tcp_position_W(Q1)
     return SimpleNamespace(delivery=line, delivery_s=1.0, delivery_spans=spans, retreat=back, retreat_s=1.0,
                            t_close_start_s=0.3, t_close_end_s=0.5, X_WG_handover=X_WG, withdrawal=None,
-                           early_withdrawals=(), prepare_withdrawals=lambda: None)
+                           early_withdrawals=(), prepare_withdrawals=lambda: None, withdrawals_planned=True)
 
 
 class Script:
@@ -92,7 +92,13 @@ def test_the_withdrawals_are_planned_once_as_the_gripper_closes_with_the_arm_at_
     plan = _plan()
     script = Script(weight_taken_at=3.0, plan=plan)
     seq = HandoverSequence(Q0, 0.039, 0.001, lambda _: 0.6, lambda _: 100.0)
-    plan.prepare_withdrawals = lambda: calls.append((seq.status.stage, seq.m.t_stage, seq.out.q_command.copy()))
+    plan.withdrawals_planned = False
+
+    def prepare():
+        calls.append((seq.status.stage, seq.m.t_stage, seq.out.q_command.copy()))
+        plan.withdrawals_planned = True
+
+    plan.prepare_withdrawals = prepare
     t, q = 0.0, Q0.copy()
     while t < 15.0 and not seq.status.finished:
         q = seq.step(script.inputs(seq, t, q)).q_command.copy()
