@@ -45,6 +45,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
+    ExternallyAppliedSpatialForceMultiplexer,
     MultibodyPlant,
     MultibodyPlantConfig,
 )
@@ -131,8 +132,13 @@ def _make_sim_station(scenario: Scenario, meshcat: Meshcat | None) -> Diagram:
     plant.Finalize()
     _apply_arm_driver(builder, plant, arm, scenario)
     _apply_gripper_driver(builder, plant, gripper, scenario)
+    forces = [_apply_spin_guard(builder, plant, scenario)]
     if receiver is not None:
-        _apply_receiver_controller(builder, plant, scene_graph, scenario, *receiver)
+        forces.append(_apply_receiver_controller(builder, plant, scene_graph, scenario, *receiver))
+    mux = builder.AddNamedSystem("applied_forces", ExternallyAppliedSpatialForceMultiplexer(len(forces)))
+    for k, port in enumerate(forces):
+        builder.Connect(port, mux.get_input_port(k))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     _apply_cameras(builder, scene_graph, scenario)
     _apply_sim_only_ports(builder, plant, scene_graph)
     if meshcat is not None:
@@ -320,7 +326,6 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
                                                            finger_position_indices=finger_positions, palm_points_P=palm_P,
                                                            geometry_segments=segment_of, hold=_hold_of(r, obj_body, plant))
     )
-    builder.Connect(controller.GetOutputPort("hold_force"), plant.get_applied_spatial_force_input_port())
     builder.Connect(plant.get_body_poses_output_port(), controller.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), controller.GetInputPort("body_spatial_velocities"))
     builder.Connect(scene_graph.get_query_output_port(), controller.GetInputPort("query_object"))
@@ -329,6 +334,22 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     builder.ExportOutput(controller.GetOutputPort("holding"), "sim.receiver.holding")
     truth = builder.AddNamedSystem("receiver.true_hand", ConstantValueSource(AbstractValue.Make(hand)))
     builder.ExportOutput(truth.get_output_port(), "sim.receiver.true_hand")
+    return controller.GetOutputPort("hold_force")
+
+
+def _apply_spin_guard(builder, plant: MultibodyPlant, scenario: Scenario):
+    """The object's brake against spins no handled object makes (``sim_spin_guard``: the
+    discrete step's explicit gyroscopic terms feed them); its force output."""
+    from handover.objects import load_object
+    from handover.systems.sim_spin_guard import SpinGuard, spin_brake_gain
+
+    body = plant.GetBodyByName(f"{load_object(scenario.object.id).id}_body", plant.GetModelInstanceByName("object"))
+    M = body.default_spatial_inertia()
+    smallest = float(np.min(M.Shift(M.get_com()).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
+    guard = builder.AddNamedSystem("object.spin_guard", SpinGuard(int(body.index()), M.get_com(),
+                                                                  spin_brake_gain(smallest, plant.time_step())))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), guard.GetInputPort("body_spatial_velocities"))
+    return guard.GetOutputPort("spin_brake")
 
 
 def object_pose_on_table(scenario: Scenario) -> RigidTransform:

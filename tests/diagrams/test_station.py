@@ -128,3 +128,33 @@ def test_a_flat_object_lies_still_on_the_table(object_id):
     assert X.translation()[2] > -0.2e-3  # resting on the top, not in it
     assert np.linalg.norm(X.translation()[:2] - [scenario.object.x_m, scenario.object.y_m]) < 0.2e-3
     assert np.linalg.norm(V.rotational()) < 0.01 and np.linalg.norm(V.translational()) < 1e-3
+
+
+def test_the_simulated_object_is_braked_when_it_spins_faster_than_a_handled_object_does():
+    # With the receiver's hold force on the same port (the "handover" scenario): the two
+    # reach the plant through one multiplexer.
+    import numpy as np
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.systems.analysis import Simulator
+
+    from handover.diagrams.station import hold_station_still, sim_plant
+    from handover.systems.sim_spin_guard import SPIN_GUARD_THRESHOLD_RAD_S
+
+    scenario = load_scenario(scenario_path("handover"))
+    scenario.object.id = "toothbrush"
+    scenario.validate()
+    station = MakeStation(scenario)
+    assert scenario.receiver.enabled and station.HasSubsystemNamed("object.spin_guard")
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    hold_station_still(station, context, scenario)
+    plant = sim_plant(station)
+    body = plant.GetBodyByName("toothbrush_body")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    X = body.EvalPoseInWorld(plant_context)
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform(X.rotation(), X.translation() + [0.0, 0.0, 0.4]))  # in the air
+    plant.SetFreeBodySpatialVelocity(context=plant_context, body=body, V_JpJc=SpatialVelocity([60.0, 18.0, 12.0], np.zeros(3)))
+    simulator.AdvanceTo(0.2)  # falling freely, braked
+    w = np.linalg.norm(body.EvalSpatialVelocityInWorld(plant.GetMyContextFromRoot(context)).rotational())
+    assert np.isfinite(w) and w < SPIN_GUARD_THRESHOLD_RAD_S + 5.0
