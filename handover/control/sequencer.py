@@ -81,9 +81,11 @@ class SequencerConfig:
     lift_taken_after_s: float = 1.0
     # Opening before the retreat: the fingers clear the object by this much a side, or the
     # gripper is fully open, or this long has passed (the retreat drags pads that still
-    # brush the object out of the receiver's hand).
+    # brush the object out of the receiver's hand); and at least ``release_min_s`` (the
+    # 2FG7 opens 2 cm in about 0.05 s at its 450 mm/s; a fixed 0.4 s, from when the
+    # release was timed, held the arm at the hand a quarter of a second longer).
     release_clearance_m: float = 0.01
-    release_min_s: float = 0.4
+    release_min_s: float = 0.1
     release_timeout_s: float = 1.5
     # From the release until the fingers are clear of the object, the arm yields to what
     # the object presses on the gripper, as a person handing something over lets the taker

@@ -34,12 +34,16 @@ class PlanningError(RuntimeError):
 @dataclass(frozen=True)
 class MotionLimits:
     """Limits the planner keeps to. Joint speed: the UR5e's 180 deg/s on every joint
-    (Universal Robots, UR5e technical specifications) scaled to a collaborative share;
-    acceleration: a comfortable value for a co-worker. Near the person: ISO/TS 15066's
-    speed-and-separation idea with the common 0.25 m/s reduced speed within 0.3 m."""
+    (Universal Robots, UR5e technical specifications) scaled to a share; acceleration: a
+    comfortable value for a co-worker. The TCP keeps under ``max_tcp_speed_m_s``
+    everywhere (the UR e-Series' default tool speed limit is 1.5 m/s in normal mode) and
+    near the person under ISO/TS 15066's speed-and-separation idea, the common 0.25 m/s
+    reduced speed within 0.3 m of the hand. (At a 0.6 share the carries' TCP peaked at
+    0.9 m/s, their wrists at the joint limit; at 0.8 under 1.0 m/s.)"""
 
-    velocity_share: float = 0.6
+    velocity_share: float = 0.8
     acceleration_rad_s2: float = 6.0
+    max_tcp_speed_m_s: float = 1.0
     near_hand_tcp_speed_m_s: float = 0.25
     near_hand_radius_m: float = 0.30
     min_clearance_m: float = 0.01
@@ -388,7 +392,8 @@ def hold_segment(name: str, q: np.ndarray, duration_s: float) -> Segment:
 
 def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> Segment:
     """Retime a segment so the TCP moves at most ``near_hand_tcp_speed_m_s`` while within
-    ``near_hand_radius_m`` of the receiving hand (the path is unchanged)."""
+    ``near_hand_radius_m`` of the receiving hand, and at most ``max_tcp_speed_m_s``
+    elsewhere (the path is unchanged)."""
     ts, qs = dense_samples(seg.trajectory, 0.01)
     if np.allclose(qs, qs[:, :1]):  # a pause: nothing to slow down
         return seg
@@ -396,13 +401,16 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     near = np.linalg.norm(p - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
     dt = np.diff(ts)
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    near_step = near[1:] | near[:-1]
+    cap = np.where(near[1:] | near[:-1], limits.near_hand_tcp_speed_m_s, limits.max_tcp_speed_m_s)
     # The cubic through the retimed samples overshoots the chord speed a little: the pace
     # is set for a share of the limit, and lowered where the result still exceeds it.
     share = 0.9
+    new_dt = dt
     for _ in range(4):
-        need = np.where(near_step, step / (share * limits.near_hand_tcp_speed_m_s), 0.0)
-        new_dt = np.maximum(dt, need)
+        new_dt = np.maximum(dt, step / (share * cap))
+        if np.array_equal(new_dt, dt):  # nowhere too fast: the segment as it was
+            traj, fastest = seg.trajectory, max_tcp_speed_near(arm, seg.trajectory, p_W_hand, limits)
+            break
         # Smooth the change of pace over a few samples so the acceleration stays bounded.
         kernel = np.ones(7) / 7.0
         new_dt = np.maximum(new_dt, np.convolve(new_dt, kernel, mode="same"))
@@ -413,19 +421,28 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
         v0 = np.zeros(qs.shape[0])
         traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
         fastest = max_tcp_speed_near(arm, traj, p_W_hand, limits)
-        if fastest <= limits.near_hand_tcp_speed_m_s:
+        overall = max_tcp_speed(arm, traj)
+        if fastest <= limits.near_hand_tcp_speed_m_s and overall <= limits.max_tcp_speed_m_s:
             break
-        share *= 0.97 * limits.near_hand_tcp_speed_m_s / fastest
+        share *= 0.97 * min(limits.near_hand_tcp_speed_m_s / max(fastest, 1e-9), limits.max_tcp_speed_m_s / overall, 1.0)
     out = Segment(seg.name, traj, seg.solve_s, seg.min_clearance_m, notes=dict(seg.notes))
     out.max_tcp_speed_near_hand_m_s = fastest
     return out
 
 
-def max_tcp_speed_near(arm: ArmModel, traj, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> float:
+def _tcp_speeds(arm: ArmModel, traj) -> tuple[np.ndarray, np.ndarray]:
+    """The TCP's speed between 0.01 s samples of ``traj``, and the samples' midpoints."""
     ts, qs = dense_samples(traj, 0.01)
     p = np.stack([arm.tcp_pose(q)[:3, 3] for q in qs.T])
-    v = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(ts)
-    mid = 0.5 * (p[1:] + p[:-1])
+    return np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(ts), 0.5 * (p[1:] + p[:-1])
+
+
+def max_tcp_speed(arm: ArmModel, traj) -> float:
+    return float(_tcp_speeds(arm, traj)[0].max())
+
+
+def max_tcp_speed_near(arm: ArmModel, traj, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> float:
+    v, mid = _tcp_speeds(arm, traj)
     near = np.linalg.norm(mid - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
     return float(v[near].max()) if near.any() else 0.0
 

@@ -269,9 +269,14 @@ def test_a_seeded_subset_of_the_benchmark_hands_the_can_and_the_bottle_over():
     # The planner's figures travel with the record: each trajectory's time within the total.
     from handover.planning.handover_motion import TRAJECTORIES
 
+    # "total" is the planning before the robot moves; the withdrawals are planned at the
+    # close, and their time is within that of the planning there.
+    at_the_close = ("withdrawal", "early_withdrawals")
     for r in records:
         assert set(TRAJECTORIES) <= set(r["planning_s"])
-        assert sum(r["planning_s"][k] for k in TRAJECTORIES) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
+        before = [k for k in TRAJECTORIES if k not in at_the_close]
+        assert sum(r["planning_s"][k] for k in before) <= r["planning_s"]["total"] <= r["times_s"]["planning"]
+        assert sum(r["planning_s"][k] for k in at_the_close) <= r["times_s"]["planning_at_the_close"]
     summary = summarise(records)
     # Every trajectory counts once: the withdrawal's slide off and way home (one, the
     # failed try, where it could not be planned: the retreat serves), each early

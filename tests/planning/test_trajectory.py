@@ -13,6 +13,7 @@ from handover.planning.trajectory import (
     PlanningError,
     dense_samples,
     limit_speed_near,
+    max_tcp_speed,
     max_tcp_speed_near,
     plan_straight,
     plan_transit,
@@ -93,6 +94,24 @@ def test_the_tcp_slows_to_a_quarter_metre_per_second_near_the_hand(world):
     slowed = limit_speed_near(arm, seg, hand.frame.center_m)
     assert max_tcp_speed_near(arm, slowed.trajectory, hand.frame.center_m) <= 0.25 * 1.05
     assert slowed.duration_s >= seg.duration_s
+
+
+def test_the_tcp_keeps_under_the_overall_speed_limit_far_from_the_hand_too(world):
+    arm, hand, _, q_goal = world
+    fast = MotionLimits(velocity_share=1.0, acceleration_rad_s2=12.0)
+    seg = plan_transit(arm, "transit", HOME, q_goal, fast)
+    unlimited = max_tcp_speed(arm, seg.trajectory)
+    cap = 0.6 * unlimited
+    far_away = np.array([5.0, 5.0, 5.0])  # no hand zone along the way: only the overall cap binds
+    slowed = limit_speed_near(arm, seg, far_away, MotionLimits(velocity_share=1.0, max_tcp_speed_m_s=cap))
+    assert max_tcp_speed(arm, slowed.trajectory) <= cap * 1.05
+    assert slowed.duration_s > seg.duration_s
+    _, q0 = dense_samples(seg.trajectory, 0.05)
+    _, q1 = dense_samples(slowed.trajectory, 0.05)
+    np.testing.assert_allclose(q1[:, -1], q0[:, -1], atol=1e-6)  # the same path, to the same goal
+    # Under the cap already: left as it was.
+    same = limit_speed_near(arm, seg, far_away, MotionLimits(velocity_share=1.0, max_tcp_speed_m_s=2.0 * unlimited))
+    assert same.trajectory is seg.trajectory
 
 
 def test_a_goal_inside_an_obstacle_is_refused_with_the_reason(world):
