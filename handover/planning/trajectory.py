@@ -38,10 +38,12 @@ class MotionLimits:
     comfortable value for a co-worker. The TCP keeps under ``max_tcp_speed_m_s``
     everywhere (the UR e-Series' default tool speed limit is 1.5 m/s in normal mode) and
     near the person under ISO/TS 15066's speed-and-separation idea, the common 0.25 m/s
-    reduced speed within 0.3 m of the hand. (At a 0.6 share the carries' TCP peaked at
-    0.9 m/s, their wrists at the joint limit; at 0.8 under 1.0 m/s.)"""
+    reduced speed within 0.3 m of the hand. (At a 0.6 share the carries' TCP peaks at about
+    0.9 m/s. A 0.8 share was tried: over seeds 1-3 of the benchmark the faster carries
+    made grips creep 5-6 cm, and the faster withdrawals knocked objects out of the
+    receiver's hand, 13 fewer successes in 288; at 0.6 with the rest alike they held.)"""
 
-    velocity_share: float = 0.8
+    velocity_share: float = 0.6
     acceleration_rad_s2: float = 6.0
     max_tcp_speed_m_s: float = 1.0
     near_hand_tcp_speed_m_s: float = 0.25
