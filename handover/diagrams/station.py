@@ -127,12 +127,12 @@ def _make_sim_station(scenario: Scenario, meshcat: Meshcat | None) -> Diagram:
     plant.set_name("plant")
     _apply_table(plant, scenario)
     arm, gripper = _apply_robot(plant, scenario)
-    _apply_object(plant, scenario)
+    object_body = _apply_object(plant, scenario)
     receiver = _apply_receiver(plant, scenario) if scenario.receiver.enabled else None
     plant.Finalize()
     _apply_arm_driver(builder, plant, arm, scenario)
     _apply_gripper_driver(builder, plant, gripper, scenario)
-    forces = [_apply_spin_guard(builder, plant, scenario)]
+    forces = [_apply_spin_guard(builder, plant, object_body)]
     if receiver is not None:
         forces.append(_apply_receiver_controller(builder, plant, scene_graph, scenario, *receiver))
     mux = builder.AddNamedSystem("applied_forces", ExternallyAppliedSpatialForceMultiplexer(len(forces)))
@@ -191,7 +191,8 @@ def _apply_robot(plant: MultibodyPlant, scenario: Scenario):
     return arm, gripper
 
 
-def _apply_object(plant: MultibodyPlant, scenario: Scenario) -> None:
+def _apply_object(plant: MultibodyPlant, scenario: Scenario):
+    """Adds the object (model instance "object") resting on the table; its body."""
     from handover.objects import load_object
 
     obj = load_object(scenario.object.id)
@@ -199,6 +200,7 @@ def _apply_object(plant: MultibodyPlant, scenario: Scenario) -> None:
     plant.RenameModelInstance(instance, "object")
     body = plant.GetBodyByName(f"{obj.id}_body", instance)
     plant.SetDefaultFloatingBaseBodyPose(body, object_pose_on_table(scenario))
+    return body
 
 
 def sample_receiver_hand(scenario: Scenario):
@@ -337,13 +339,11 @@ def _apply_receiver_controller(builder, plant: MultibodyPlant, scene_graph, scen
     return controller.GetOutputPort("hold_force")
 
 
-def _apply_spin_guard(builder, plant: MultibodyPlant, scenario: Scenario):
+def _apply_spin_guard(builder, plant: MultibodyPlant, body):
     """The object's brake against spins no handled object makes (``sim_spin_guard``: the
     discrete step's explicit gyroscopic terms feed them); its force output."""
-    from handover.objects import load_object
     from handover.systems.sim_spin_guard import SpinGuard, spin_brake_gain
 
-    body = plant.GetBodyByName(f"{load_object(scenario.object.id).id}_body", plant.GetModelInstanceByName("object"))
     M = body.default_spatial_inertia()
     smallest = float(np.min(M.Shift(M.get_com()).CalcRotationalInertia().CalcPrincipalMomentsOfInertia()))
     guard = builder.AddNamedSystem("object.spin_guard", SpinGuard(int(body.index()), M.get_com(),

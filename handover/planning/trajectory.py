@@ -407,11 +407,10 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
     # The cubic through the retimed samples overshoots the chord speed a little: the pace
     # is set for a share of the limit, and lowered where the result still exceeds it.
     share = 0.9
-    new_dt = dt
     for _ in range(4):
         new_dt = np.maximum(dt, step / (share * cap))
         if np.array_equal(new_dt, dt):  # nowhere too fast: the segment as it was
-            traj, fastest = seg.trajectory, max_tcp_speed_near(arm, seg.trajectory, p_W_hand, limits)
+            traj, fastest = seg.trajectory, _fastest_near(step / dt, 0.5 * (p[1:] + p[:-1]), p_W_hand, limits)
             break
         # Smooth the change of pace over a few samples so the acceleration stays bounded.
         kernel = np.ones(7) / 7.0
@@ -422,8 +421,8 @@ def limit_speed_near(arm: ArmModel, seg: Segment, p_W_hand: np.ndarray, limits: 
         # the sequencer's stepped command, since streamed: see SequencerOutputs.q_rate.)
         v0 = np.zeros(qs.shape[0])
         traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(new_t, qs, v0, v0)
-        fastest = max_tcp_speed_near(arm, traj, p_W_hand, limits)
-        overall = max_tcp_speed(arm, traj)
+        v, mid = _tcp_speeds(arm, traj)  # one pass of forward kinematics for both figures
+        fastest, overall = _fastest_near(v, mid, p_W_hand, limits), float(v.max())
         if fastest <= limits.near_hand_tcp_speed_m_s and overall <= limits.max_tcp_speed_m_s:
             break
         share *= 0.97 * min(limits.near_hand_tcp_speed_m_s / max(fastest, 1e-9), limits.max_tcp_speed_m_s / overall, 1.0)
@@ -444,7 +443,11 @@ def max_tcp_speed(arm: ArmModel, traj) -> float:
 
 
 def max_tcp_speed_near(arm: ArmModel, traj, p_W_hand: np.ndarray, limits: MotionLimits = MotionLimits()) -> float:
-    v, mid = _tcp_speeds(arm, traj)
+    return _fastest_near(*_tcp_speeds(arm, traj), p_W_hand, limits)
+
+
+def _fastest_near(v: np.ndarray, mid: np.ndarray, p_W_hand: np.ndarray, limits: MotionLimits) -> float:
+    """The fastest of the TCP speeds ``v`` whose midpoints ``mid`` lie near the hand; 0 if none."""
     near = np.linalg.norm(mid - np.asarray(p_W_hand)[None], axis=1) <= limits.near_hand_radius_m
     return float(v[near].max()) if near.any() else 0.0
 
