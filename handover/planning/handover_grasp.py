@@ -26,6 +26,7 @@ from handover.planning.arm_model import ArmModel
 from handover.planning.trajectory import MotionLimits
 from handover.planning.pick import (
     CARRY_PATCH_RADIUS_CAP_M,
+    TABLE_PICK_IK_CLEARANCE_M,
     CarryTiltLimit,
     carry_tilt_limit,
     grip_force_for_mass_n,
@@ -448,7 +449,8 @@ def select_handover_grasp(
             X_pick = X_WO_table @ g.X_OG
             key = (X_pick.tobytes(), q_seed.tobytes())
             if key not in reach.pick_ik:
-                reach.pick_ik[key] = arm.solve_ik_nearest(X_pick, arm.seed_towards(q_seed, X_pick[:3, 3]), min_distance_m=0.002,
+                reach.pick_ik[key] = arm.solve_ik_nearest(X_pick, arm.seed_towards(q_seed, X_pick[:3, 3]),
+                                                          min_distance_m=TABLE_PICK_IK_CLEARANCE_M,
                                                           branches=(seed_branch,), extra_spheres_W=obstacles)
             pick = reach.pick_ik[key]
             if not pick.success:

@@ -70,6 +70,11 @@ def grip_force_for_mass_n(mass_kg: float) -> float:
 
 GRAVITY_M_S2 = 9.81
 
+# The IK of a table pick keeps the gripper this far off the table: the grasp evaluator left
+# the open gripper's lowest corner ``support_clearance_m`` over it, and the IK meets the
+# pose to 0.5 mm.
+TABLE_PICK_IK_CLEARANCE_M = 0.5 * GraspSearchConfig.support_clearance_m
+
 # Pad (rubber, 1.0) on a typical object (0.6): Drake combines friction as 2ab/(a+b).
 GRIP_FRICTION = 0.75
 
@@ -252,7 +257,7 @@ def plan_table_pick(
             for s in (0.5, 1.0):
                 X_s = X_WG.copy()
                 X_s[:3, 3] -= approach * pregrasp_distance_m * (1 - s)
-                r = arm.solve_ik(X_s, q_prev)
+                r = arm.solve_ik(X_s, q_prev, min_distance_m=TABLE_PICK_IK_CLEARANCE_M)
                 if not r.success or np.max(np.abs(r.q - q_prev)) > 0.6:
                     ok = False
                     break

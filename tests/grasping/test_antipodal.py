@@ -55,7 +55,7 @@ def test_table_picks_keep_the_gripper_above_the_table():
     corners = gripper.box_corners_G(gripper.max_width_m)
     for g in grasps:
         z = (g.X_OG[:3, :3] @ corners.T).T[:, 2] + g.X_OG[2, 3]
-        assert z.min() >= 0.002 - 1e-9
+        assert z.min() >= GraspSearchConfig.support_clearance_m - 1e-9
         assert g.X_OG[2, 2] <= 0.3
 
 
