@@ -87,14 +87,17 @@ class GraspSearchConfig:
     contact_band_m: float = 0.002  # points this close to a pad face count as in contact
     min_contact_points: int = 3
     # The contact's centre from the fingertip's free end: a flat part on the table (closed
-    # scissors' 5 mm blades) is held by the pads' lowest 4 mm, centred 2 mm up.
+    # scissors' 5 mm blades) is held by the pads' lowest few millimetres, its sampled
+    # contact band centred 1-2 mm up.
     min_contact_inset_m: float = 0.001
     avoid_usage_region: bool = True
     # Only approaches whose z component in the support frame is below this are kept
     # (None: any). A table pick uses 0.3: from above or the side, never from below.
     max_approach_up_component: float | None = None
-    # Every gripper corner stays this far above z = 0 (the UR5e repeats to 0.03 mm; the IK
-    # meets the pose to 0.5 mm). At 2 mm, with a 2 mm inset, the scissors had no grasp.
+    # Every gripper corner stays this far above z = 0. Lower, more of a flat part lies
+    # between the pads: at 2 mm the scissors had no grasp on some point clouds. (The pick's
+    # approach runs about 1 mm past its end in the simulation before it settles: a grasp at
+    # this limit brushes the table for a moment.)
     support_clearance_m: float = 0.001
     # A pad's contact must span this much in both directions of the pad's face: a thinner
     # band is an edge (``grasp_kernel.judge_grasps``).

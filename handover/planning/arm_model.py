@@ -36,6 +36,7 @@ SHOULDER_W_M = np.array([0.0, 0.0, 0.1625])
 MAX_TCP_REACH_M = 0.85 + gripper_2fg7.TCP_OFFSET_M + 0.02
 
 
+IK_POSITION_TOLERANCE_M = 5e-4  # solve_ik's default
 # solve_ik meets the pose to 0.5 mm and 0.5 degrees: a solution that far from an exact one
 # may clear the world by this much more.
 IK_DISTANCE_SLACK_M = 0.002
@@ -370,7 +371,7 @@ class ArmModel:
         X_WG: np.ndarray,
         q_seed: np.ndarray,
         *,
-        position_tolerance_m: float = 5e-4,
+        position_tolerance_m: float = IK_POSITION_TOLERANCE_M,
         angle_tolerance_rad: float = math.radians(0.5),
         min_distance_m: float | None = 0.002,
     ) -> IkResult:

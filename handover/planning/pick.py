@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, sample_antipodal_grasps
-from handover.planning.arm_model import ArmModel
+from handover.planning.arm_model import IK_POSITION_TOLERANCE_M, ArmModel
 from handover.types import FingerMounting, GraspCandidate
 
 
@@ -71,9 +71,9 @@ def grip_force_for_mass_n(mass_kg: float) -> float:
 GRAVITY_M_S2 = 9.81
 
 # The IK of a table pick keeps the gripper this far off the table: the grasp evaluator left
-# the open gripper's lowest corner ``support_clearance_m`` over it, and the IK meets the
-# pose to 0.5 mm.
-TABLE_PICK_IK_CLEARANCE_M = 0.5 * GraspSearchConfig.support_clearance_m
+# the open gripper's lowest corner ``support_clearance_m`` over it, and a numerical IK
+# solution may lie its position tolerance lower.
+TABLE_PICK_IK_CLEARANCE_M = GraspSearchConfig.support_clearance_m - IK_POSITION_TOLERANCE_M
 
 # Pad (rubber, 1.0) on a typical object (0.6): Drake combines friction as 2ab/(a+b).
 GRIP_FRICTION = 0.75

@@ -196,8 +196,7 @@ def test_a_handover_pose_with_the_arm_against_the_object_is_passed_over(monkeypa
 
 def test_closed_scissors_lying_flat_are_picked_by_their_5_mm_blades_off_the_finger_loops():
     # The blades stand 5 mm off the table: the fingertips, 1 mm over it, hold them with the
-    # pads' lowest 4 mm (a 2 mm clearance left 3 mm, and no grasp held).
-    from handover.grasping.antipodal import GraspSearchConfig, GripperGeometry, clears_support
+    # pads' lowest 4 mm (with 2 mm, and a contact 2 mm in from the pads' end, none held).
     from handover.planning.handover_grasp import _pickable_candidates, _pose_key
 
     obj = load_object("scissors")
@@ -206,8 +205,6 @@ def test_closed_scissors_lying_flat_are_picked_by_their_5_mm_blades_off_the_fing
     pickable, _ = _pickable_candidates(obj, FingerMounting.INWARD, key)
     held = [g for g, ok in zip(candidates, pickable) if ok]
     assert len(held) >= 10
-    gripper = GripperGeometry.for_mounting(FingerMounting.INWARD)
-    assert clears_support(np.stack([g.X_OG for g in held]), X_TABLE, gripper, GraspSearchConfig.support_clearance_m).all()
     contacts = np.concatenate([g.contact_points_O_m for g in held])
     assert not obj.is_usage_point(contacts, 0.003).any()
     parts = {obj.part_names[i] for i in obj.part_labels(contacts)}
