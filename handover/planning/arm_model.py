@@ -44,6 +44,11 @@ IK_DISTANCE_SLACK_M = 0.002
 IK_SEED_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.2])
 
 
+def _every_solution_too_close(min_distance_m: float) -> str:
+    # (:g, so that a clearance under a millimetre does not read "0 mm")
+    return f"every exact IK solution comes within {min_distance_m * 1000:g} mm of the table, the robot itself or an obstacle"
+
+
 def _nearest_turn(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """The same joint angles as q, each on its turn nearest q_ref's."""
     return q_ref + (np.asarray(q) - q_ref + np.pi) % (2 * np.pi) - np.pi
@@ -389,8 +394,7 @@ class ArmModel:
         nearest_first = sorted(exact.values(), key=lambda q: float(IK_SEED_WEIGHTS @ (_nearest_turn(q, q_seed) - q_seed) ** 2))
         if min_distance_m is not None and not any(self.min_distance_m(q) >= min_distance_m - IK_DISTANCE_SLACK_M
                                                   for q in nearest_first):
-            return IkResult(None, False, reason=f"every exact IK solution comes within {min_distance_m * 1000:.0f} mm of the "
-                                                 "table, the robot itself or an obstacle")
+            return IkResult(None, False, reason=_every_solution_too_close(min_distance_m))
         # SNOPT from the seed, within the tolerances.
         ik = InverseKinematics(self.plant, self.plant_context)
         q = ik.q()
@@ -455,8 +459,7 @@ class ArmModel:
                 continue
             best, best_cost, best_branch = q, cost, b
         if best is None:
-            why = "no exact IK solution" if nearest_colliding is None else (
-                f"every exact IK solution comes within {min_distance_m * 1000:.0f} mm of the table, the robot itself or an obstacle")
+            why = "no exact IK solution" if nearest_colliding is None else _every_solution_too_close(min_distance_m)
             return IkResult(None, False, reason=why + ("" if branches is None else " on the allowed arm branches"))
         return IkResult(best, True, 0.0, branch=best_branch)
 

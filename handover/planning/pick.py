@@ -72,7 +72,8 @@ GRAVITY_M_S2 = 9.81
 
 # The IK of a table pick keeps the gripper this far off the table: the grasp evaluator left
 # the open gripper's lowest corner ``support_clearance_m`` over it, and a numerical IK
-# solution may lie its position tolerance lower.
+# solution (``plan_table_pick``) may lie its position tolerance lower. The grasp
+# selection's closed-form IK is exact; it keeps the same clearance, so both picks agree.
 TABLE_PICK_IK_CLEARANCE_M = GraspSearchConfig.support_clearance_m - IK_POSITION_TOLERANCE_M
 
 # Pad (rubber, 1.0) on a typical object (0.6): Drake combines friction as 2ab/(a+b).
